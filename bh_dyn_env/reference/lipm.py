@@ -1,0 +1,351 @@
+"""The 3D linear inverted pendulum gait: CoM, footholds and swing-foot paths.
+
+Planning happens in a local frame whose ``x`` axis points forward and whose ``y`` axis
+points to the robot's left; :class:`GaitPlan` maps the samples to the world.
+
+* Single support: the 3D-LIPM about the stance foot, in closed form,
+  ``x(t) = p + (x0 - p) cosh(t/Tc) + Tc x0' sinh(t/Tc)`` with ``Tc = sqrt(z_c / g)``.
+* Double support: a 4th-order polynomial per axis that matches position, velocity and
+  acceleration at the end of single support and position and velocity at the start of
+  the next one.
+* Footholds: walking primitives (Kajita et al., *Introduction to Humanoid Robotics*,
+  Sec. 4.2) extended with the double-support phase, and the modified foot placement that
+  weighs the CoM position and velocity errors with ``placement_weights = (a, b)``.
+
+The plan starts at rest in the home posture: a launch phase (double support) brings the CoM
+onto the periodic walking cycle, one transition step follows, and from the second step on
+the gait repeats every two steps, shifted forward by two step lengths.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["GaitParameters", "GaitPlan", "plan_gait"]
+
+RIGHT, LEFT = 0, 1
+
+
+@dataclass(frozen=True)
+class GaitParameters:
+    """Parameters of the LIPM walking gait.
+
+    The defaults are the paper's (its code's T_sup, T_dbl, step, feet spacing, swing height
+    and placement weights), except ``com_height``, which the paper does not state: 0.81 m is
+    the highest CoM plane at which our biped reaches 0.4 m steps within its joint limits.
+
+    Attributes:
+        step_length: Forward distance between consecutive footholds (m).
+        step_width: Lateral distance between the left and right footholds (m).
+        single_support: Duration of each single-support phase (s).
+        double_support: Duration of each double-support phase (s).
+        com_height: Height of the CoM plane above the soles during walking (m); ``None``
+            keeps the height of the CoM in the home posture.
+        swing_height: Peak height of the swing foot above the floor (m).
+        launch_duration: Duration of the initial double support that starts the CoM
+            moving from rest (s).
+        placement_weights: Weights ``(a, b)`` of the CoM position and velocity errors in
+            the modified foot placement.
+        gravity: Gravitational acceleration (m/s^2).
+    """
+
+    step_length: float = 0.4
+    step_width: float = 0.455
+    single_support: float = 0.8
+    double_support: float = 0.2
+    com_height: float | None = 0.81
+    swing_height: float = 0.1
+    launch_duration: float = 1.0
+    placement_weights: tuple[float, float] = (4.0, 6.0)
+    gravity: float = 9.81
+
+    def __post_init__(self) -> None:
+        positive = ("single_support", "double_support", "launch_duration", "gravity")
+        for name in positive:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"GaitParameters.{name} must be a positive number, got {value!r}")
+        for name in ("step_length", "swing_height"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"GaitParameters.{name} must be a non-negative number, got {value!r}")
+        if not (math.isfinite(self.step_width) and self.step_width > 0):
+            raise ValueError(f"GaitParameters.step_width must be a positive number, got {self.step_width!r}")
+        if self.com_height is not None and not (math.isfinite(self.com_height) and self.com_height > 0):
+            raise ValueError(f"GaitParameters.com_height must be a positive number or None, got {self.com_height!r}")
+        a, b = self.placement_weights
+        if not (a >= 0 and b >= 0 and a + b > 0):
+            raise ValueError(
+                f"GaitParameters.placement_weights must be two non-negative weights, not both zero, "
+                f"got {self.placement_weights!r}"
+            )
+
+    def replace(self, **changes) -> GaitParameters:
+        """Return a copy with some fields changed."""
+        return dataclasses.replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class GaitPlan:
+    """Task-space samples of the gait, every ``dt`` seconds, in the world frame.
+
+    The first ``periodic_start`` samples are the launch and the transition step; samples
+    from ``periodic_start`` on form one period of ``period`` samples that repeats, each
+    repetition shifted by ``stride``.
+
+    Attributes:
+        dt: Sampling period (s).
+        com: CoM positions, shape ``(n, 3)``.
+        com_vel: CoM velocities, shape ``(n, 3)``.
+        com_acc: CoM accelerations, shape ``(n, 3)``.
+        feet: Sole positions of the right and left foot, shape ``(n, 2, 3)``.
+        stance: Which feet bear weight, shape ``(n, 2)``; both in double support.
+        footholds: The planned footholds in order of use, shape ``(m, 3)``, the first
+            two being the home positions of the right and left foot.
+        omega: LIPM natural frequency ``sqrt(g / z_c)`` (1/s).
+        periodic_start: Index of the first sample of the repeating period.
+        period: Number of samples in one period (two steps).
+        stride: World displacement from one period to the next, shape ``(3,)``.
+    """
+
+    dt: float
+    com: np.ndarray
+    com_vel: np.ndarray
+    com_acc: np.ndarray
+    feet: np.ndarray
+    stance: np.ndarray
+    footholds: np.ndarray
+    omega: float
+    periodic_start: int
+    period: int
+    stride: np.ndarray
+
+
+def _samples(duration: float, dt: float, name: str) -> int:
+    """Number of samples in a phase; phases must last a whole number of samples."""
+    n = round(duration / dt)
+    if n < 1 or abs(n * dt - duration) > 1e-9:
+        raise ValueError(f"GaitParameters.{name}={duration} is not a whole multiple of the sampling period dt={dt}")
+    return n
+
+
+def _quartic(p0, v0, a0, p1, v1, duration):
+    """Coefficients (lowest order first) of the quartic from (p0, v0, a0) to (p1, v1)."""
+    T = duration
+    c0, c1, c2 = p0, v0, 0.5 * a0
+    # Remaining unknowns c3, c4 from the end position and velocity.
+    rhs_p = p1 - (c0 + c1 * T + c2 * T**2)
+    rhs_v = v1 - (c1 + 2 * c2 * T)
+    c4 = (rhs_v * T - 3 * rhs_p) / T**4
+    c3 = (rhs_p - c4 * T**4) / T**3
+    return np.array([c0, c1, c2, c3, c4])
+
+
+def _poly_eval(coeffs: np.ndarray, tau: np.ndarray):
+    """Position, velocity and acceleration of polynomial(s) with coefficients ``(order+1, ...)``."""
+    powers = tau[:, None] ** np.arange(coeffs.shape[0])
+    pos = powers @ coeffs
+    k = np.arange(1, coeffs.shape[0])
+    vel = powers[:, :-1] @ (coeffs[1:] * k[:, None])
+    k2 = np.arange(2, coeffs.shape[0])
+    acc = powers[:, :-2] @ (coeffs[2:] * (k2 * (k2 - 1))[:, None])
+    return pos, vel, acc
+
+
+class _Pendulum:
+    """Closed-form LIPM about a fixed pivot, for a phase of ``T`` seconds."""
+
+    def __init__(self, omega: float, T: float):
+        self.omega = omega
+        self.C = math.cosh(omega * T)
+        self.S = math.sinh(omega * T)
+
+    def forward(self, x0, v0, p):
+        """State after the phase, from state ``(x0, v0)`` about pivot ``p``."""
+        w, C, S = self.omega, self.C, self.S
+        return p + (x0 - p) * C + v0 / w * S, (x0 - p) * w * S + v0 * C
+
+    def backward(self, x1, v1, p):
+        """State at the start of the phase that ends in ``(x1, v1)`` about pivot ``p``."""
+        w, C, S = self.omega, self.C, self.S
+        return p + (x1 - p) * C - v1 / w * S, -(x1 - p) * w * S + v1 * C
+
+    def sample(self, x0, v0, p, tau):
+        """Position, velocity and acceleration at times ``tau`` into the phase."""
+        w = self.omega
+        ch, sh = np.cosh(w * tau)[:, None], np.sinh(w * tau)[:, None]
+        pos = p + (x0 - p) * ch + v0 / w * sh
+        vel = (x0 - p) * w * sh + v0 * ch
+        return pos, vel, w**2 * (pos - p)
+
+    def placement(self, x0, v0, x_target, v_target, weights):
+        """Kajita's modified foot placement: the pivot whose phase ends nearest the target."""
+        a, b = weights
+        w, C, S = self.omega, self.C, self.S
+        D = a * (C - 1) ** 2 + b * (S * w) ** 2
+        return -a * (C - 1) / D * (x_target - C * x0 - S / w * v0) - b * S * w / D * (v_target - S * w * x0 - C * v0)
+
+
+def _min_jerk(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Min-jerk blend 0 -> 1 and its derivative (per unit phase) at phases ``tau`` in [0, 1]."""
+    return tau**3 * (10 - 15 * tau + 6 * tau**2), 30 * tau**2 * (1 - tau) ** 2
+
+
+def plan_gait(
+    gait: GaitParameters,
+    dt: float,
+    home_com: np.ndarray,
+    home_feet: np.ndarray,
+    forward: np.ndarray,
+) -> GaitPlan:
+    """Plan the LIPM gait from rest in the home posture.
+
+    Args:
+        gait: Gait parameters.
+        dt: Sampling period (s); every phase must last a whole number of samples.
+        home_com: World CoM position in the home posture, shape ``(3,)``.
+        home_feet: World sole positions of the right and left foot at home, shape ``(2, 3)``.
+        forward: Walking direction, a horizontal world vector.
+
+    Returns:
+        The sampled plan, whose first sample is the home posture.
+    """
+    forward = np.asarray(forward, dtype=float)
+    forward = forward / np.linalg.norm(forward)
+    left = np.cross([0.0, 0.0, 1.0], forward)
+    to_local = np.stack([forward, left])  # rows: local x, local y in world coordinates
+    origin = np.asarray(home_feet, dtype=float).mean(axis=0)
+    feet0 = (home_feet - origin) @ to_local.T  # (2, 2) local xy of right, left
+    com0 = (home_com - origin) @ to_local.T
+    if feet0[LEFT, 1] <= feet0[RIGHT, 1]:
+        raise ValueError("the left foot must be on the robot's left of the right foot in the home posture")
+
+    z0 = float(home_com[2] - origin[2])
+    zc = z0 if gait.com_height is None else gait.com_height
+    omega = math.sqrt(gait.gravity / zc)
+    n_launch = _samples(gait.launch_duration, dt, "launch_duration")
+    n_single = _samples(gait.single_support, dt, "single_support")
+    n_double = _samples(gait.double_support, dt, "double_support")
+    T, Td, TL = n_single * dt, n_double * dt, n_launch * dt
+    pendulum = _Pendulum(omega, T)
+    half_t = math.tanh(omega * T / 2)
+
+    # Walking primitives with double support: the CoM leaves single support at (+x_bar, v_bar)
+    # from the stance foot and crosses double support at about that speed, so a step of
+    # length s is covered as 2 x_bar + v_bar Td; laterally likewise with the step width.
+    x_bar = gait.step_length / (2 + Td * omega / half_t)
+    v_bar = x_bar * omega / half_t
+    y_bar = gait.step_width / (2 + Td * omega * half_t)
+    vy_bar = y_bar * omega * half_t
+    y_mid = 0.0  # local origin is the middle of the home feet
+
+    def nominal_end(foot: np.ndarray, side: int) -> tuple[np.ndarray, np.ndarray]:
+        """Primitive state at the end of single support on ``foot`` (side RIGHT or LEFT)."""
+        toward_mid = 1.0 if side == RIGHT else -1.0
+        return foot + [x_bar, toward_mid * y_bar], np.array([v_bar, toward_mid * vy_bar])
+
+    # Step 1: the right foot stays where it stands. Laterally the CoM must leave this step
+    # exactly on the primitive of the next one; sagittally it must reach v_bar, starting from
+    # the state a uniform push over the launch would give (x_s = v_s TL / 2).
+    foothold2_y = y_mid + gait.step_width / 2
+    y_end = foothold2_y - y_bar - vy_bar * Td
+    y_start, vy_start = pendulum.backward(y_end, vy_bar, feet0[RIGHT, 1])
+    vx_start = v_bar / (pendulum.C + omega * pendulum.S * TL / 2)
+    x_start = feet0[RIGHT, 0] + vx_start * TL / 2
+    x, v = np.array([x_start, y_start]), np.array([vx_start, vy_start])
+
+    n_steps = 4  # two transition steps, then one period of two steps
+    n_total = n_launch + n_steps * (n_single + n_double)
+    com_xy = np.empty((n_total, 2))
+    vel_xy = np.empty((n_total, 2))
+    acc_xy = np.empty((n_total, 2))
+    feet_local = np.zeros((n_total, 2, 3))
+    in_stance = np.ones((n_total, 2), dtype=bool)
+
+    rows = slice(0, n_launch)
+    launch = np.stack([_quartic(com0[i], 0.0, 0.0, x[i], v[i], TL) for i in range(2)], axis=1)
+    com_xy[rows], vel_xy[rows], acc_xy[rows] = _poly_eval(launch, np.arange(n_launch) * dt)
+    feet_local[rows, :, :2] = feet0
+
+    footholds = [feet0[RIGHT], feet0[LEFT]]
+    planted = [feet0[RIGHT], feet0[LEFT]]  # where each foot stands now
+    nominal = feet0[RIGHT]
+    side = RIGHT  # the stance foot
+    k = n_launch
+    tau_single = np.arange(n_single) * dt
+    tau_double = np.arange(n_double) * dt
+    for step in range(n_steps):
+        pivot, swing = planted[side], 1 - side
+        x1, v1 = pendulum.forward(x, v, pivot)
+        x2, v2 = x1 + v1 * Td, v1  # where the next single support starts
+
+        # Next foothold: the nominal one, corrected by the modified foot placement.
+        if step == 0:
+            nominal = np.array([x2[0] + x_bar, foothold2_y])
+        else:
+            nominal = np.array(
+                [nominal[0] + gait.step_length, y_mid + (0.5 if swing == LEFT else -0.5) * gait.step_width]
+            )
+        x_target, v_target = nominal_end(nominal, swing)
+        foothold = pendulum.placement(x2, v2, x_target, v_target, gait.placement_weights)
+        footholds.append(foothold)
+
+        rows = slice(k, k + n_single)
+        com_xy[rows], vel_xy[rows], acc_xy[rows] = pendulum.sample(x, v, pivot, tau_single)
+        phase = tau_single / T
+        blend, _ = _min_jerk(phase)
+        feet_local[rows, side, :2] = pivot
+        feet_local[rows, swing, :2] = planted[swing] + (foothold - planted[swing]) * blend[:, None]
+        feet_local[rows, swing, 2] = gait.swing_height * 64 * phase**3 * (1 - phase) ** 3
+        in_stance[rows, swing] = False
+        k += n_single
+
+        planted[swing] = foothold
+        a1 = omega**2 * (x1 - pivot)
+        ds = np.stack([_quartic(x1[i], v1[i], a1[i], x2[i], v2[i], Td) for i in range(2)], axis=1)
+        rows = slice(k, k + n_double)
+        com_xy[rows], vel_xy[rows], acc_xy[rows] = _poly_eval(ds, tau_double)
+        feet_local[rows, :, :2] = planted
+        k += n_double
+        x, v, side = x2, v2, swing
+
+    # CoM height: a min-jerk change from the home height to z_c during the launch.
+    com_z = np.full(n_total, zc)
+    vel_z = np.zeros(n_total)
+    acc_z = np.zeros(n_total)
+    tau = np.arange(n_launch) * dt / TL
+    blend, dblend = _min_jerk(tau)
+    com_z[:n_launch] = z0 + (zc - z0) * blend
+    vel_z[:n_launch] = (zc - z0) * dblend / TL
+    acc_z[:n_launch] = (zc - z0) * (60 * tau - 180 * tau**2 + 120 * tau**3) / TL**2
+
+    def to_world(xy: np.ndarray) -> np.ndarray:
+        return xy @ to_local
+
+    com = origin + to_world(com_xy)
+    com[:, 2] = origin[2] + com_z
+    com_vel = to_world(vel_xy)
+    com_vel[:, 2] = vel_z
+    com_acc = to_world(acc_xy)
+    com_acc[:, 2] = acc_z
+    feet = origin + feet_local[..., :2] @ to_local
+    feet[..., 2] = origin[2] + feet_local[..., 2]
+    holds = origin + np.asarray(footholds) @ to_local
+    holds[:, 2] = origin[2]
+    return GaitPlan(
+        dt=dt,
+        com=com,
+        com_vel=com_vel,
+        com_acc=com_acc,
+        feet=feet,
+        stance=in_stance,
+        footholds=holds,
+        omega=omega,
+        periodic_start=n_launch + 2 * (n_single + n_double),
+        period=2 * (n_single + n_double),
+        stride=2 * gait.step_length * forward,
+    )

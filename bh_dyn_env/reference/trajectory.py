@@ -1,0 +1,214 @@
+"""The LIPM reference trajectory of a biped: task-space plan plus IK joint targets.
+
+:func:`generate_reference` plans the gait (:mod:`.lipm`) and solves the whole-body IK
+(:mod:`.ik`) at every sample of the launch, the transition steps and one period. The result,
+a :class:`ReferenceTrajectory`, extends periodically to any length, so no episode can run
+past it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from bh_dyn_env.reference.ik import BipedSpec, IKError, WholeBodyIK
+from bh_dyn_env.reference.lipm import GaitParameters, plan_gait
+
+__all__ = ["ReferenceTrajectory", "generate_reference", "home_qpos", "model_fingerprint"]
+
+# Bump when the generated numbers change for the same model and parameters.
+FORMAT_VERSION = 1
+CACHE_DIR = Path(__file__).parent / "cache"
+# Soles within this distance (m) of their targets, and the CoM likewise.
+IK_TOLERANCE = 1e-6
+
+_ARRAYS = ("com", "feet", "qpos", "stance", "stride")
+
+
+@dataclass(frozen=True)
+class ReferenceTrajectory:
+    """Reference CoM, feet and posture every ``dt`` seconds, from rest in the home posture.
+
+    Samples ``periodic_start`` to ``periodic_start + period - 1`` form one gait period (two
+    steps); :meth:`extended` repeats it, shifted by ``stride`` each time.
+
+    Attributes:
+        dt: Sampling period (s).
+        com: Whole-body CoM, shape ``(n, 3)``.
+        feet: Right and left foot-frame positions, shape ``(n, 2, 3)``.
+        qpos: Full model postures, root included, shape ``(n, nq)``.
+        stance: Which feet bear weight, shape ``(n, 2)``.
+        periodic_start: First sample of the repeating period.
+        period: Samples per period.
+        stride: World displacement per period, shape ``(3,)``.
+        root_qpos: Index of the root position in ``qpos``.
+        key: Fingerprint of the model, spec, parameters and ``dt`` it was generated for.
+    """
+
+    dt: float
+    com: np.ndarray
+    feet: np.ndarray
+    qpos: np.ndarray
+    stance: np.ndarray
+    periodic_start: int
+    period: int
+    stride: np.ndarray
+    root_qpos: int
+    key: str
+
+    def __len__(self) -> int:
+        return len(self.com)
+
+    def extended(self, n: int) -> ReferenceTrajectory:
+        """The first ``n`` samples, repeating the period as often as needed."""
+        if n <= len(self):
+            fields = {name: getattr(self, name)[:n] for name in ("com", "feet", "qpos", "stance")}
+            return dataclasses.replace(self, **fields)
+        k = np.arange(n)
+        wraps = np.maximum(k - self.periodic_start, 0) // self.period
+        index = k - wraps * self.period
+        shift = wraps[:, None] * self.stride
+        qpos = self.qpos[index]
+        qpos[:, self.root_qpos : self.root_qpos + 3] += shift
+        return dataclasses.replace(
+            self,
+            com=self.com[index] + shift,
+            feet=self.feet[index] + shift[:, None, :],
+            qpos=qpos,
+            stance=self.stance[index],
+        )
+
+    def phase(self, k: np.ndarray | int) -> np.ndarray:
+        """Gait phase in [0, 2 pi) of sample(s) ``k``, zero at the start of each period."""
+        return 2 * np.pi * (((np.asarray(k) - self.periodic_start) % self.period) / self.period)
+
+    def save(self, path: str | Path) -> None:
+        """Write the trajectory to an ``.npz`` file."""
+        meta = {"dt": self.dt, "periodic_start": self.periodic_start, "period": self.period,
+                "root_qpos": self.root_qpos, "key": self.key}  # fmt: skip
+        np.savez_compressed(path, meta=json.dumps(meta), **{name: getattr(self, name) for name in _ARRAYS})
+
+    @classmethod
+    def load(cls, path: str | Path) -> ReferenceTrajectory:
+        """Read a trajectory written by :meth:`save`."""
+        with np.load(path) as archive:
+            meta = json.loads(str(archive["meta"]))
+            return cls(**meta, **{name: archive[name] for name in _ARRAYS})
+
+
+def home_qpos(model: mujoco.MjModel, spec: BipedSpec) -> np.ndarray:
+    """The home posture: the spec's keyframe, or ``qpos0`` without one."""
+    if spec.keyframe is None:
+        return model.qpos0.copy()
+    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, spec.keyframe)
+    if key < 0:
+        raise ValueError(f"keyframe {spec.keyframe!r} is not in the model")
+    return model.key_qpos[key].copy()
+
+
+def model_fingerprint(model: mujoco.MjModel) -> str:
+    """A hash of the model quantities the reference depends on."""
+    digest = hashlib.sha256()
+    for name in ("body_pos", "body_quat", "body_ipos", "body_iquat", "body_mass", "body_inertia",
+                 "jnt_type", "jnt_axis", "jnt_pos", "jnt_range", "jnt_limited", "site_pos",
+                 "site_quat", "site_bodyid", "qpos0", "key_qpos"):  # fmt: skip
+        digest.update(np.ascontiguousarray(getattr(model, name)).tobytes())
+    return digest.hexdigest()
+
+
+def _key(model: mujoco.MjModel, spec: BipedSpec, gait: GaitParameters, dt: float) -> str:
+    payload = json.dumps(
+        [FORMAT_VERSION, model_fingerprint(model), dataclasses.asdict(spec), dataclasses.asdict(gait), dt],
+        sort_keys=True,
+    )
+    return hashlib.sha256(payload.encode()).hexdigest()[:32]
+
+
+def generate_reference(
+    model: mujoco.MjModel,
+    spec: BipedSpec,
+    gait: GaitParameters | None = None,
+    dt: float = 0.01,
+    use_cache: bool = True,
+) -> ReferenceTrajectory:
+    """Generate the reference gait of ``model`` from its home posture.
+
+    Args:
+        model: The biped's MuJoCo model (not modified).
+        spec: Names of root body, feet and leg joints.
+        gait: Gait parameters; the paper's by default.
+        dt: Sampling period (s), normally the environment's control period.
+        use_cache: Reuse a trajectory generated earlier in this process, or one shipped in
+            the package's cache folder, when its fingerprint matches.
+
+    Raises:
+        ValueError: For bad gait parameters or names, or an :class:`IKError` when the IK
+            cannot reach the planned targets within the joint limits.
+    """
+    gait = GaitParameters() if gait is None else gait
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be a positive number, got {dt!r}")
+    key = _key(model, spec, gait, dt)
+    if use_cache:
+        cached = _cached(key)
+        if cached is not None:
+            return cached
+    return _remember(_solve(model, spec, gait, dt, key))
+
+
+_memory: dict[str, ReferenceTrajectory] = {}
+
+
+def _remember(reference: ReferenceTrajectory) -> ReferenceTrajectory:
+    _memory[reference.key] = reference
+    return reference
+
+
+def _cached(key: str) -> ReferenceTrajectory | None:
+    if key in _memory:
+        return _memory[key]
+    path = _shipped().get(key)
+    return _remember(ReferenceTrajectory.load(path)) if path else None
+
+
+@lru_cache(maxsize=1)
+def _shipped() -> dict[str, Path]:
+    """Shipped cache files by key; the key is the file name."""
+    return {path.stem: path for path in CACHE_DIR.glob("*.npz")}
+
+
+def _solve(model, spec: BipedSpec, gait: GaitParameters, dt: float, key: str) -> ReferenceTrajectory:
+    ik = WholeBodyIK(model, spec)
+    q = home_qpos(model, spec)
+    home_com, home_feet, home_quat = ik.frame_poses(q)
+    plan = plan_gait(gait, dt, home_com, home_feet, np.asarray(spec.forward, dtype=float))
+    n = len(plan.com)
+    qpos = np.empty((n, model.nq))
+    for k in range(n):
+        q, residual = ik.solve(q, plan.com[k], plan.feet[k], home_quat)
+        if residual > IK_TOLERANCE:
+            raise IKError(
+                f"the IK cannot reach the planned CoM and feet at t={k * dt:.2f} s "
+                f"(residual {residual:.2e}) within the joint limits; reduce step_length, step_width "
+                f"or swing_height, or change com_height"
+            )
+        qpos[k] = q
+    return ReferenceTrajectory(
+        dt=dt,
+        com=plan.com,
+        feet=plan.feet,
+        qpos=qpos,
+        stance=plan.stance,
+        periodic_start=plan.periodic_start,
+        period=plan.period,
+        stride=plan.stride,
+        root_qpos=int(ik.root_qpos),
+        key=key,
+    )
