@@ -1,0 +1,57 @@
+"""mo-bh-dyn-v0: the BH biped with a vector reward of forward progress, robustness, efficiency."""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium.spaces import Box
+from gymnasium.utils import EzPickle
+
+from bh_dyn_env.envs.bh_dyn_v0 import BHDynEnv
+
+
+class MOBHDynEnv(BHDynEnv, EzPickle):
+    """
+    ## Description
+    Multi-objective version of `bh-dyn-v0`: the same robot, reference, observations, actions,
+    starting state and episode end (see that environment's card); only the reward differs.
+
+    ## Reward Space
+    The reward is 3-dimensional, `Box(-inf, inf, (3,), float32)`, built from the terms that
+    `bh-dyn-v0` reports in `info`:
+    - 0: forward progress, `reward_forward`
+    - 1: robustness (tracking the LIPM reference), `reward_robustness`
+    - 2: energy efficiency, `reward_efficiency`
+
+    The survive reward and the control cost belong to no single objective; a third of their
+    sum, $(R_h + R_c) / 3$, is added to each objective, so every objective pays for a fall.
+    `bh-dyn-v0`'s scalar reward is therefore exactly the linear scalarization with unit
+    weights:
+
+        env = mo_gym.make("mo-bh-dyn-v0")
+        LinearReward(env, weight=np.array([1.0, 1.0, 1.0]))
+
+    and weights on the simplex scale the three objectives while always counting a third of
+    survival and control. With `use_reference=False` the robustness objective is only that
+    shared third.
+
+    ## Arguments
+    All arguments of `bh-dyn-v0`.
+
+    ## Version History
+    * v0: Initial release.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        EzPickle.__init__(self, **kwargs)
+        self.reward_dim = 3
+        self.reward_space = Box(low=-np.inf, high=np.inf, shape=(self.reward_dim,), dtype=np.float32)
+
+    def step(self, action):
+        observation, _, terminated, truncated, info = super().step(action)
+        shared = (info["reward_survive"] + info["reward_ctrl"]) / 3
+        vec_reward = np.array(
+            [info["reward_forward"], info["reward_robustness"], info["reward_efficiency"]], dtype=np.float32
+        )
+        vec_reward += np.float32(shared)
+        return observation, vec_reward, terminated, truncated, info
