@@ -1,0 +1,306 @@
+"""Registry-driven checks of every environment the package registers."""
+
+from __future__ import annotations
+
+import pickle
+import subprocess
+import sys
+import warnings
+
+import gymnasium as gym
+import mo_gymnasium as mo_gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from mo_gymnasium.wrappers import LinearReward
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+from bh_dyn_env import ENV_IDS
+
+MO_IDS = [env_id for env_id in ENV_IDS if env_id.startswith("mo-")]
+REWARD_TERMS = ("reward_forward", "reward_survive", "reward_robustness", "reward_efficiency", "reward_ctrl")
+
+
+def make(env_id: str, **kwargs) -> gym.Env:
+    """gym.make, without Gymnasium's scalar-reward checker for multi-objective ids."""
+    return mo_gym.make(env_id, **kwargs) if env_id in MO_IDS else gym.make(env_id, **kwargs)
+
+
+def rollout(env: gym.Env, seed: int, steps: int, action_seed: int = 0):
+    """Observations, rewards, terminations and infos of a seeded random-action rollout."""
+    rng = np.random.default_rng(action_seed)
+    obs, info = env.reset(seed=seed)
+    out = [(obs, None, False, info)]
+    for _ in range(steps):
+        action = rng.uniform(-1, 1, env.action_space.shape).astype(np.float32)
+        obs, reward, terminated, truncated, info = env.step(action)
+        out.append((obs, reward, terminated, info))
+        if terminated or truncated:
+            obs, info = env.reset()
+    return out
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_registered_with_time_limit(env_id):
+    """Each id is registered with the paper's 3000-step limit."""
+    assert gym.spec(env_id).max_episode_steps == 3000
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_gymnasium_env_checker(env_id):
+    """Gymnasium's env checker passes (MO envs through LinearReward, as MO-Gymnasium tests)."""
+    env = make(env_id)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*Box observation space (minimum|maximum) value.*")
+        warnings.filterwarnings("ignore", message=".*different from the unwrapped version.*")
+        check_env(LinearReward(env) if env_id in MO_IDS else env.unwrapped, skip_render_check=True)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", [env_id for env_id in ENV_IDS if env_id not in MO_IDS])
+def test_sb3_env_checker(env_id):
+    """Stable-Baselines3's env checker passes without warnings."""
+    env = make(env_id)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sb3_check_env(env.unwrapped, warn=True)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", MO_IDS)
+def test_reward_space(env_id):
+    """reward_space and reward_dim live on the unwrapped env and contain every reward."""
+    env = make(env_id)
+    base = env.unwrapped
+    assert base.reward_dim == base.reward_space.shape[0] == 3
+    for _, reward, _, _ in rollout(env, seed=1, steps=60)[1:]:
+        assert reward.shape == (3,) and reward.dtype == np.float32
+        assert base.reward_space.contains(reward)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_pickle_round_trip(env_id):
+    """A pickled env restores with the same arguments and reproduces the same rollout."""
+    env = make(env_id)
+    clone = pickle.loads(pickle.dumps(env))
+    for (o1, r1, _, _), (o2, r2, _, _) in zip(rollout(env, 3, 20), rollout(clone, 3, 20), strict=True):
+        np.testing.assert_array_equal(o1, o2)
+        np.testing.assert_array_equal(r1, r2)
+    env.close()
+    clone.close()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_seeded_determinism(env_id):
+    """Same seed and actions give identical rollouts; another seed gives another start."""
+    first = rollout(make(env_id), seed=7, steps=40)
+    second = rollout(make(env_id), seed=7, steps=40)
+    for (o1, r1, t1, i1), (o2, r2, t2, i2) in zip(first, second, strict=True):
+        np.testing.assert_array_equal(o1, o2)
+        np.testing.assert_array_equal(r1, r2)
+        assert t1 == t2
+        for key in REWARD_TERMS:
+            assert i1.get(key) == i2.get(key)
+    other = rollout(make(env_id), seed=8, steps=0)
+    assert not np.array_equal(first[0][0], other[0][0])
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_reward_decomposition(env_id):
+    """The reward is exactly the documented combination of the reward_* terms in info."""
+    env = make(env_id)
+    for _, reward, _, info in rollout(env, seed=2, steps=80)[1:]:
+        terms = {key: info[key] for key in REWARD_TERMS}
+        if env_id in MO_IDS:
+            shared = (terms["reward_survive"] + terms["reward_ctrl"]) / 3
+            expected = np.array(
+                [terms["reward_forward"], terms["reward_robustness"], terms["reward_efficiency"]], dtype=np.float32
+            ) + np.float32(shared)
+            np.testing.assert_array_equal(reward, expected)
+        else:
+            assert reward == pytest.approx(sum(terms.values()), rel=1e-12, abs=1e-12)
+    env.close()
+
+
+def test_scalar_is_unit_scalarization_of_vector():
+    """bh-dyn-v0's reward equals LinearReward(mo-bh-dyn-v0, weight=[1, 1, 1])."""
+    scalar = rollout(gym.make("bh-dyn-v0"), seed=4, steps=60)
+    vector = rollout(LinearReward(mo_gym.make("mo-bh-dyn-v0"), weight=np.ones(3)), seed=4, steps=60)
+    for (_, r_scalar, _, _), (_, r_vector, _, _) in zip(scalar[1:], vector[1:], strict=True):
+        assert r_vector == pytest.approx(r_scalar, rel=1e-5, abs=1e-4)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_observation_structure(env_id):
+    """observation_structure adds up to the observation, whose slices are the MuJoCo fields."""
+    env = make(env_id)
+    obs, _ = env.reset(seed=0)
+    base = env.unwrapped
+    structure = base.observation_structure
+    assert sum(v for k, v in structure.items() if k != "skipped_qpos") == obs.shape[0] == 455
+    d = base.data
+    fields = [d.qpos[2:], d.qvel, d.cinert.ravel(), d.cvel.ravel(), d.qfrc_actuator, d.cfrc_ext.ravel()]
+    np.testing.assert_array_equal(obs, np.concatenate(fields))
+    env.close()
+
+
+def test_observation_keywords():
+    """include_* and exclude_* keywords change the observation as documented."""
+    full = gym.make("bh-dyn-v0", exclude_current_positions_from_observation=False)
+    assert full.observation_space.shape == (457,)
+    lean = gym.make(
+        "bh-dyn-v0",
+        include_cinert_in_observation=False,
+        include_cvel_in_observation=False,
+        include_qfrc_actuator_in_observation=False,
+        include_cfrc_ext_in_observation=False,
+    )
+    obs, _ = lean.reset(seed=0)
+    assert obs.shape == lean.observation_space.shape == (39,)
+    phased = gym.make("bh-dyn-v0", include_gait_phase_in_observation=True)
+    obs, _ = phased.reset(seed=0)
+    assert obs.shape == (457,)
+    for _ in range(30):
+        obs, _, _, _, info = phased.step(np.zeros(14, dtype=np.float32))
+        np.testing.assert_allclose(obs[-2:], [np.sin(info["gait_phase"]), np.cos(info["gait_phase"])])
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize(
+    "action, message",
+    [
+        (np.zeros(13, dtype=np.float32), "shape"),
+        (np.zeros((2, 14), dtype=np.float32), "shape"),
+        (np.full(14, np.nan, dtype=np.float32), "finite"),
+        (np.r_[np.zeros(13), np.inf].astype(np.float32), "finite"),
+    ],
+)
+def test_bad_action_raises(env_id, action, message):
+    """Actions of the wrong shape or with NaN/inf raise a ValueError saying so."""
+    env = make(env_id)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=message):
+        env.unwrapped.step(action)
+
+
+def test_out_of_range_action_is_clipped():
+    """Out-of-range actions act, and are costed, as the clipped action."""
+    big = np.full(14, 5.0, dtype=np.float32)
+    env_a, env_b = gym.make("bh-dyn-v0"), gym.make("bh-dyn-v0")
+    env_a.reset(seed=0)
+    env_b.reset(seed=0)
+    obs_a, _, _, _, info_a = env_a.step(big)
+    obs_b, _, _, _, info_b = env_b.step(np.ones(14, dtype=np.float32))
+    np.testing.assert_array_equal(obs_a, obs_b)
+    assert info_a["reward_ctrl"] == info_b["reward_ctrl"] == pytest.approx(-0.1 * 14)
+    assert np.all(np.abs(env_a.unwrapped.data.ctrl) <= 1.0)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_finite_beyond_time_limit(env_id):
+    """Observations and rewards stay finite for random and extreme actions past 3000 steps."""
+    env = make(env_id, max_episode_steps=3500, terminate_when_unhealthy=False)
+    env.reset(seed=5)
+    rng = np.random.default_rng(5)
+    for step in range(3500):
+        action = rng.choice([-1.0, 1.0], 14) if step % 2 else rng.uniform(-1, 1, 14)
+        obs, reward, terminated, truncated, info = env.step(action.astype(np.float32))
+        assert np.isfinite(obs).all() and np.isfinite(reward).all(), f"non-finite at step {step}"
+        assert all(np.isfinite(info[key]) for key in REWARD_TERMS)
+    assert truncated and not terminated
+    env.close()
+
+
+def test_zero_action_rewards_finite_and_bounded():
+    """Efficiency is finite at zero action, within [0, K_e) bounded and non-negative as 'paper'."""
+    for form in ("bounded", "paper"):
+        env = gym.make("bh-dyn-v0", efficiency_form=form)
+        env.reset(seed=0)
+        for _ in range(40):
+            _, reward, terminated, _, info = env.step(np.zeros(14, dtype=np.float32))
+            assert np.isfinite(reward) and info["reward_efficiency"] >= 0
+            if form == "bounded":
+                assert info["reward_efficiency"] < 5.0
+            if terminated:
+                break
+
+
+def test_without_reference_has_no_robustness_term():
+    """use_reference=False (the paper's Exp. 2 ablation) zeroes the robustness reward only."""
+    env = gym.make("bh-dyn-v0", use_reference=False)
+    for _, _, _, info in rollout(env, seed=0, steps=50)[1:]:
+        assert info["reward_robustness"] == 0.0
+        assert info["tracking_error_joints"] > 0.0
+
+
+def test_healthy_reward_only_while_healthy():
+    """The survive reward is paid while healthy and the episode ends when the waist drops."""
+    env = gym.make("bh-dyn-v0")
+    env.reset(seed=0)
+    for _ in range(3000):
+        _, _, terminated, _, info = env.step(np.zeros(14, dtype=np.float32))
+        if terminated:
+            break
+    assert terminated and info["reward_survive"] == 0.0
+    assert not 0.8 < env.unwrapped.data.qpos[2] < 1.5
+
+
+def test_constructor_argument_errors():
+    """Bad keyword values raise a ValueError naming the argument."""
+    cases = {
+        "efficiency_form": "fancy",
+        "efficiency_epsilon": 0.0,
+        "frame_skip": 0,
+        "healthy_z_range": (1.5, 0.8),
+        "reset_noise_scale": -1.0,
+        "forward_reward_weight": float("nan"),
+        "gait": 0.4,
+        "xml_file": "no_such_model.xml",
+    }
+    for name, value in cases.items():
+        with pytest.raises(ValueError, match=name):
+            gym.make("bh-dyn-v0", **{name: value})
+
+
+def test_gait_keyword_accepts_fields():
+    """gait takes GaitParameters or a dict of its fields; bad fields are named."""
+    env = gym.make("bh-dyn-v0", gait={"step_length": 0.3})
+    assert env.unwrapped.gait.step_length == 0.3
+    np.testing.assert_allclose(env.unwrapped.reference.stride, [0.0, 0.6, 0.0])
+    with pytest.raises(ValueError, match="step_lenght"):
+        gym.make("bh-dyn-v0", gait={"step_lenght": 0.3})
+    with pytest.raises(ValueError, match="single_support"):
+        gym.make("bh-dyn-v0", gait={"single_support": -0.8})
+
+
+def test_invalid_xml_raises(tmp_path):
+    """An XML MuJoCo cannot load gives a ValueError naming the file."""
+    path = tmp_path / "broken.xml"
+    path.write_text("<mujoco><worldbody><body></mujoco>")
+    with pytest.raises(ValueError, match="broken.xml"):
+        gym.make("bh-dyn-v0", xml_file=str(path))
+
+
+def test_make_by_module_path_without_import():
+    """gym.make('bh_dyn_env:bh-dyn-v0') works in a fresh interpreter without importing the package."""
+    code = "import gymnasium as gym; env = gym.make('bh_dyn_env:bh-dyn-v0'); print(env.reset(seed=0)[0].shape)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "(455,)"
+
+
+def test_rgb_render_follows_robot():
+    """rgb_array renders frames, from a camera that keeps its offset to the robot's CoM."""
+    import mujoco
+
+    env = gym.make("bh-dyn-v0", render_mode="rgb_array", width=64, height=48)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8 and frame.std() > 0
+    base = env.unwrapped
+    camera = base.model.camera("track").id
+    offset = base.data.cam_xpos[camera] - base.data.subtree_com[1]
+    base.data.qpos[1] += 2.0
+    mujoco.mj_forward(base.model, base.data)
+    np.testing.assert_allclose(base.data.cam_xpos[camera] - base.data.subtree_com[1], offset, atol=1e-9)
+    env.close()

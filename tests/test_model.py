@@ -1,0 +1,84 @@
+"""The MJCF model against Table II and the robot facts, and the stand test."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+from bh_dyn_env import robot
+from tests.conftest import pd_hold_action
+
+# Table II: peak torque (N m) per joint of a leg, in Table II's order.
+TABLE_II_TORQUE = {
+    "hip_roll": 40,
+    "hip_yaw": 25,
+    "hip_pitch": 25,
+    "knee": 25,
+    "knee_passive": 25,
+    "ankle_roll": 15,
+    "ankle_pitch": 15,
+}
+
+
+def test_table_ii_structure(bh_model):
+    """18 bodies with the world, a free waist, 14 hinges and actuators in Table II's order."""
+    m = bh_model
+    assert m.nbody == 18 and m.nq == 21 and m.nv == 20 and m.nu == 14
+    root = m.body(robot.ROOT_BODY)
+    assert m.jnt_type[root.jntadr[0]] == mujoco.mjtJoint.mjJNT_FREE
+    names = [m.actuator(i).name for i in range(m.nu)]
+    expected = [f"{side}_{joint}" for side in ("right", "left") for joint in TABLE_II_TORQUE]
+    assert names == expected
+    for i, name in enumerate(names):
+        joint = m.joint(m.actuator_trnid[i, 0])
+        assert joint.name == name and m.jnt_type[joint.id] == mujoco.mjtJoint.mjJNT_HINGE
+        peak = TABLE_II_TORQUE[name.split("_", 1)[1]]
+        low, high = m.actuator_ctrlrange[i] * m.actuator_gear[i, 0]
+        assert (low, high) == (-peak, peak), name
+
+
+def test_robot_facts(bh_model):
+    """Mass, timestep, elastic passive knees, box feet with sole sites at their bottom."""
+    m = bh_model
+    assert m.body_subtreemass[m.body(robot.ROOT_BODY).id] == pytest.approx(33.1)
+    assert m.opt.timestep == 0.002
+    for side in ("right", "left"):
+        assert m.jnt_stiffness[m.joint(f"{side}_knee_passive").id] > 0
+        foot = m.geom(f"{side}_foot")
+        assert foot.type[0] == mujoco.mjtGeom.mjGEOM_BOX
+        sole = m.site(f"{side}_sole")
+        assert sole.bodyid[0] == foot.bodyid[0]
+        np.testing.assert_allclose(sole.pos, foot.pos - [0, 0, foot.size[2]])
+
+
+def test_home_keyframe_stands_on_floor(bh_model):
+    """At home the soles touch the floor flat, nothing penetrates and no robot parts touch."""
+    m = bh_model
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.key(robot.HOME_KEYFRAME).id)
+    m_margin = mujoco.MjModel.from_xml_path(str(robot.SCENE_XML))
+    m_margin.geom_margin[:] = 0.01  # report every pair within 1 cm
+    d_margin = mujoco.MjData(m_margin)
+    d_margin.qpos[:] = d.qpos
+    mujoco.mj_forward(m_margin, d_margin)
+    floor = m.geom("floor").id
+    for contact in d_margin.contact[: d_margin.ncon]:
+        assert contact.dist >= 0, "penetration at home"
+        assert floor in (contact.geom1, contact.geom2), "self-contact at home"
+    mujoco.mj_forward(m, d)
+    for site in robot.FEET_SITES:
+        assert d.site(site).xpos[2] == pytest.approx(0.0, abs=1e-5)
+        np.testing.assert_allclose(d.site(site).xmat.reshape(3, 3), np.eye(3), atol=1e-6)
+
+
+def test_pd_hold_stands_for_ten_seconds():
+    """A PD hold of the home posture keeps the robot healthy for 10 s (1000 steps)."""
+    env = gym.make("bh-dyn-v0")
+    env.reset(seed=0)
+    for step in range(1000):
+        _, _, terminated, truncated, info = env.step(pd_hold_action(env))
+        assert not terminated, f"fell at step {step}"
+    assert info["reward_survive"] == 4.0
+    assert 0.95 < env.unwrapped.data.qpos[2] < 1.1

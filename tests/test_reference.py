@@ -1,0 +1,166 @@
+"""Properties of the LIPM reference gait and its IK joint targets."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from bh_dyn_env import robot
+from bh_dyn_env.reference import GaitParameters, IKError, generate_reference, home_qpos, plan_gait
+from bh_dyn_env.reference.lipm import _Pendulum
+from bh_dyn_env.reference.trajectory import CACHE_DIR, ReferenceTrajectory, _key
+
+DT = 0.01
+
+
+@pytest.fixture(scope="module")
+def reference(bh_model):
+    return generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(), DT, use_cache=False)
+
+
+@pytest.fixture(scope="module")
+def plan(bh_model, reference):
+    from bh_dyn_env.reference.ik import WholeBodyIK
+
+    com, feet, _ = WholeBodyIK(bh_model, robot.BIPED_SPEC).frame_poses(home_qpos(bh_model, robot.BIPED_SPEC))
+    return plan_gait(GaitParameters(), DT, com, feet, np.array(robot.FORWARD))
+
+
+def single_support(stance: np.ndarray) -> np.ndarray:
+    return stance.sum(axis=1) == 1
+
+
+def test_lipm_equation_holds_in_single_support(plan):
+    """In single support the sampled CoM obeys x'' = (g / z_c) (x - p) about the stance sole."""
+    com, stance = plan.com, plan.stance
+    interior = single_support(stance)
+    interior[1:-1] &= interior[:-2] & interior[2:]
+    interior[[0, -1]] = False
+    k = np.flatnonzero(interior)
+    acc = (com[k + 1] - 2 * com[k] + com[k - 1]) / DT**2  # from the samples, not the formula
+    pivot = plan.feet[k, np.argmax(stance[k], axis=1)]
+    lipm = plan.omega**2 * (com[k] - pivot)
+    np.testing.assert_allclose(acc[:, :2], lipm[:, :2], atol=2e-3)
+    np.testing.assert_allclose(com[k, 2], com[k[0], 2])  # on the CoM plane
+    assert plan.omega == pytest.approx(np.sqrt(9.81 / GaitParameters().com_height))
+
+
+def test_com_continuous_at_support_switches(plan):
+    """Position and velocity are continuous where single and double support meet."""
+    ds = ~single_support(plan.stance)
+    switches = np.flatnonzero(ds[1:] != ds[:-1]) + 1
+    assert len(switches) >= 6
+    for k in switches:
+        # Extrapolate the phase before the switch to the first sample after it.
+        predicted = plan.com[k - 1] + plan.com_vel[k - 1] * DT + 0.5 * plan.com_acc[k - 1] * DT**2
+        assert np.abs(predicted - plan.com[k]).max() < 0.1 * DT**2 * 30, k  # jerk-sized, not a jump
+        assert np.abs(plan.com_vel[k] - plan.com_vel[k - 1]).max() < 3.0 * DT, k  # bounded acceleration
+    # A jump would not shrink with the sampling period; continuity does.
+    fine = plan_gait(GaitParameters(), 0.001, plan.com[0], plan.feet[0], np.array(robot.FORWARD))
+    assert np.abs(np.diff(fine.com_vel, axis=0)).max() < 0.1 * np.abs(np.diff(plan.com_vel, axis=0)).max() * 1.5
+
+
+def test_ik_replay_matches_targets(bh_model, reference):
+    """Replayed kinematically, the soles land within 5 mm and the CoM within 1 cm of the targets."""
+    d = mujoco.MjData(bh_model)
+    sites = [bh_model.site(name).id for name in robot.FEET_SITES]
+    worst_feet = worst_com = 0.0
+    for k in range(len(reference)):
+        d.qpos[:] = reference.qpos[k]
+        mujoco.mj_kinematics(bh_model, d)
+        mujoco.mj_comPos(bh_model, d)
+        worst_feet = max(worst_feet, np.abs(d.site_xpos[sites] - reference.feet[k]).max())
+        worst_com = max(worst_com, np.abs(d.subtree_com[1] - reference.com[k]).max())
+    assert worst_feet < 5e-3 and worst_com < 1e-2
+    assert worst_feet < 1e-5 and worst_com < 1e-5  # what the LM solver actually reaches
+
+
+def test_joint_targets_within_limits(bh_model, reference):
+    """Every joint target lies inside the model's joint range."""
+    for name in robot.ACTUATED_JOINTS:
+        joint = bh_model.joint(name)
+        q = reference.qpos[:, joint.qposadr[0]]
+        low, high = joint.range
+        assert q.min() >= low and q.max() <= high, name
+
+
+def test_starts_from_home(bh_model, reference):
+    """The first sample is the home keyframe."""
+    np.testing.assert_allclose(reference.qpos[0], home_qpos(bh_model, robot.BIPED_SPEC), atol=1e-6)
+    assert reference.stance[0].all()
+
+
+def test_footholds_follow_gait_parameters(plan):
+    """After the first step the footholds advance by step_length and alternate by step_width."""
+    gait = GaitParameters()
+    holds = plan.footholds[2:]
+    np.testing.assert_allclose(np.diff(holds[:, 1]), gait.step_length, atol=1e-9)
+    np.testing.assert_allclose(np.abs(np.diff(holds[:, 0])), gait.step_width, atol=1e-9)
+
+
+def test_modified_foot_placement_minimises_weighted_error():
+    """Kajita's placement returns the pivot whose phase ends closest to the target state."""
+    pendulum = _Pendulum(omega=3.5, T=0.8)
+    weights = (4.0, 6.0)
+    x0, v0 = -0.1, 0.5
+    x1, v1 = pendulum.forward(x0, v0, 0.05)
+    assert pendulum.placement(x0, v0, x1, v1, weights) == pytest.approx(0.05)  # reachable target
+    target = (x1 + 0.02, v1 - 0.1)
+
+    def cost(p):
+        x, v = pendulum.forward(x0, v0, p)
+        return weights[0] * (x - target[0]) ** 2 + weights[1] * (v - target[1]) ** 2
+
+    best = pendulum.placement(x0, v0, *target, weights)
+    assert cost(best) < min(cost(best - 1e-3), cost(best + 1e-3))
+
+
+def test_extends_periodically(reference):
+    """The reference repeats with a stride per period, continuously, past any episode length."""
+    long = reference.extended(10_000)
+    assert len(long) == 10_000
+    k0, period = reference.periodic_start, reference.period
+    np.testing.assert_allclose(long.com[k0 + period : k0 + 2 * period], long.com[k0 : k0 + period] + reference.stride)
+    np.testing.assert_allclose(long.qpos[k0 + period :, 7:], long.qpos[k0 : len(long) - period, 7:])
+    step = np.abs(np.diff(long.com, axis=0)).max()
+    assert step < 1.0 * DT  # no jump at any wrap: under 1 m/s between samples
+    assert long.com[-1, 1] > 30 * 0.35  # keeps walking forward
+
+
+def test_cache_equals_regeneration(bh_model, reference):
+    """The shipped cache for the default gait is what the code generates now."""
+    path = CACHE_DIR / f"{_key(bh_model, robot.BIPED_SPEC, GaitParameters(), DT)}.npz"
+    assert path.is_file(), "stale cache: run `python -m bh_dyn_env.reference --rebuild-cache`"
+    cached = ReferenceTrajectory.load(path)
+    for name in ("com", "feet", "qpos", "stance", "stride"):
+        np.testing.assert_allclose(getattr(cached, name), getattr(reference, name), atol=1e-9, err_msg=name)
+    assert (cached.periodic_start, cached.period, cached.dt) == (reference.periodic_start, reference.period, DT)
+
+
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"single_support": -0.8}, "single_support"),
+        ({"double_support": 0.0}, "double_support"),
+        ({"step_length": float("nan")}, "step_length"),
+        ({"com_height": -1.0}, "com_height"),
+        ({"placement_weights": (0.0, 0.0)}, "placement_weights"),
+    ],
+)
+def test_bad_gait_parameters_raise(changes, message):
+    """Bad gait parameters raise a ValueError naming the parameter."""
+    with pytest.raises(ValueError, match=message):
+        GaitParameters(**changes)
+
+
+def test_phase_durations_must_fit_the_sampling_period(bh_model):
+    """Durations that are not whole multiples of dt are refused, naming the parameter."""
+    with pytest.raises(ValueError, match="single_support"):
+        generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(single_support=0.805), DT, use_cache=False)
+
+
+def test_unreachable_steps_raise(bh_model):
+    """Steps beyond the legs' reach raise an IKError (a ValueError) that says what to change."""
+    with pytest.raises(IKError, match="step_length"):
+        generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(step_length=1.2), DT, use_cache=False)
