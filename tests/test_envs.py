@@ -9,6 +9,7 @@ import warnings
 
 import gymnasium as gym
 import mo_gymnasium as mo_gym
+import mujoco
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
@@ -161,9 +162,10 @@ def test_observation_keywords():
     phased = gym.make("bh-dyn-v0", include_gait_phase_in_observation=True)
     obs, _ = phased.reset(seed=0)
     assert obs.shape == (457,)
-    for _ in range(30):
-        obs, _, _, _, info = phased.step(np.zeros(14, dtype=np.float32))
-        np.testing.assert_allclose(obs[-2:], [np.sin(info["gait_phase"]), np.cos(info["gait_phase"])])
+    reference = phased.unwrapped.reference
+    for k in range(1, 30):
+        obs, _, _, _, _ = phased.step(np.zeros(14, dtype=np.float32))
+        np.testing.assert_allclose(obs[-2:], [np.sin(reference.phase(k)), np.cos(reference.phase(k))])
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -231,7 +233,7 @@ def test_without_reference_has_no_robustness_term():
     env = gym.make("bh-dyn-v0", use_reference=False)
     for _, _, _, info in rollout(env, seed=0, steps=50)[1:]:
         assert info["reward_robustness"] == 0.0
-        assert info["tracking_error_joints"] > 0.0
+        assert info["tracking_error"][2] > 0.0
 
 
 def test_healthy_reward_only_while_healthy():
@@ -244,6 +246,18 @@ def test_healthy_reward_only_while_healthy():
             break
     assert terminated and info["reward_survive"] == 0.0
     assert not 0.8 < env.unwrapped.data.qpos[2] < 1.5
+
+
+def test_physics_divergence_ends_the_episode():
+    """MuJoCo resets a diverged simulation to qpos0; the env counts that unhealthy, not a fresh start."""
+    env = gym.make("bh-dyn-v0", max_episode_steps=None)
+    env.reset(seed=0)
+    env.step(np.zeros(14, dtype=np.float32))
+    env.unwrapped.data.qvel[:] = 1e12  # beyond MuJoCo's mjMAXVAL: it warns and resets the state
+    _, _, terminated, _, info = env.step(np.zeros(14, dtype=np.float32))
+    assert env.unwrapped.data.warning[mujoco.mjtWarning.mjWARN_BADQVEL].number > 0
+    assert terminated and info["reward_survive"] == 0.0
+    assert not env.unwrapped.is_healthy
 
 
 def test_constructor_argument_errors():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Literal
 
@@ -12,7 +13,9 @@ from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.spaces import Box
 
 from bh_dyn_env import robot
-from bh_dyn_env.reference import GaitParameters, ReferenceTrajectory, generate_reference
+from bh_dyn_env.reference import GaitParameters
+from bh_dyn_env.reference.tracking import ReferenceTracker, name_ids
+from bh_dyn_env.rewards import EfficiencyReward, mechanical_power
 
 DEFAULT_CAMERA_CONFIG = {
     "trackbodyid": 1,
@@ -21,23 +24,12 @@ DEFAULT_CAMERA_CONFIG = {
     "elevation": -10.0,
     "azimuth": 180.0,
 }
-EFFICIENCY_FORMS = ("bounded", "paper")
-
-
-def _index(model: mujoco.MjModel, kind: mujoco.mjtObj, names: tuple[str, ...]) -> np.ndarray:
-    """Ids of named model elements, with an error naming any that is missing."""
-    ids = np.array([mujoco.mj_name2id(model, kind, name) for name in names])
-    missing = [name for name, i in zip(names, ids, strict=True) if i < 0]
-    if missing:
-        raise ValueError(f"the model has no {kind.name.removeprefix('mjOBJ_').lower()} named {', '.join(missing)}")
-    return ids
-
-
-def _as_slice(index: np.ndarray) -> slice | np.ndarray:
-    """A slice for consecutive indices (a view, no copy), else the indices themselves."""
-    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
-        return slice(int(index[0]), int(index[0]) + len(index))
-    return index
+# MuJoCo resets a diverged simulation to qpos0 and counts these warnings; we count it unhealthy.
+_DIVERGENCE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+)
 
 
 def resolve_xml(xml_file: str | Path) -> Path:
@@ -140,10 +132,13 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     - *ctrl* $R_c = -w_{ctrl} \lVert a \rVert^2$ of the clipped action; $w_{ctrl}$ =
       `ctrl_cost_weight` (default 0.1).
 
-    `info` also holds the squared tracking errors (`tracking_error_com`,
-    `tracking_error_feet`, `tracking_error_joints`), the step's `mechanical_energy` (J) and
-    `displacement` (m), the CoM and sole positions, and the reference in use
-    (`reference_com`, `reference_feet`, `reference_joints`, `gait_phase`).
+    `info` also holds the waist's `x_position` and `y_position`, the CoM's `x_velocity` and
+    `y_velocity` over the step, the CoM itself (`com`), the reference sample in use
+    (`reference_com`, `reference_feet` (right, left), `reference_joints`), the squared
+    tracking errors `tracking_error` = $[\lVert c - c^*\rVert^2, \sum_{feet} \lVert p - p^*\rVert^2,
+    \lVert q - q^*\rVert^2]$, and the step's `mechanical_energy` $E$ (J). The gait phase of
+    step $k$ is `env.unwrapped.reference.phase(k)`. The info is kept small on purpose: vector
+    environments pickle and merge it every step.
 
     ## Starting State
     The `home` keyframe (standing on flat feet, knees bent 0.38 rad, CoM 0.86 m high) with
@@ -280,6 +275,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         self.gait = _as_gait(gait)
         self._terminate_when_unhealthy = terminate_when_unhealthy
         self._healthy_z_range = healthy_z_range
+        self._min_z, self._max_z = healthy_z_range
         self._reset_noise_scale = reset_noise_scale
         self._exclude_current_positions_from_observation = exclude_current_positions_from_observation
         self._include_cinert_in_observation = include_cinert_in_observation
@@ -304,23 +300,38 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         }
 
         model = self.model
-        self._root = int(_index(model, mujoco.mjtObj.mjOBJ_BODY, (robot.ROOT_BODY,))[0])
-        self._feet = _as_slice(_index(model, mujoco.mjtObj.mjOBJ_SITE, robot.FEET_SITES))
-        joints = _index(model, mujoco.mjtObj.mjOBJ_JOINT, robot.ACTUATED_JOINTS)
-        self._joint_qpos = _as_slice(model.jnt_qposadr[joints])
-        home = int(_index(model, mujoco.mjtObj.mjOBJ_KEY, (robot.HOME_KEYFRAME,))[0])
+        self._root = int(name_ids(model, mujoco.mjtObj.mjOBJ_BODY, (robot.ROOT_BODY,))[0])
+        home = int(name_ids(model, mujoco.mjtObj.mjOBJ_KEY, (robot.HOME_KEYFRAME,))[0])
         self.init_qpos = model.key_qpos[home].copy()
         self.init_qvel = model.key_qvel[home].copy()
-        self._forward = np.asarray(robot.FORWARD)
-        self._weight = float(model.body_subtreemass[self._root] * np.linalg.norm(model.opt.gravity))
+        self._forward = tuple(robot.FORWARD)
+        self._dt = self.dt
+        # The reward weights in one tuple: a single attribute lookup per step.
+        self._reward_weights = (
+            forward_reward_weight,
+            healthy_reward,
+            robustness_reward_weight if use_reference else 0.0,
+            com_tracking_weight,
+            feet_tracking_weight,
+            joint_tracking_weight,
+            ctrl_cost_weight,
+        )
+        robot_weight = float(model.body_subtreemass[self._root] * np.linalg.norm(model.opt.gravity))
+        self._efficiency = EfficiencyReward(
+            efficiency_form, efficiency_reward_weight, self._dt, robot_weight, efficiency_epsilon
+        )
+        self._action_shape = self.action_space.shape
+        self._ctrl_low = self.action_space.low.astype(np.float64)
+        self._ctrl_high = self.action_space.high.astype(np.float64)
 
         # The reference is generated on this model, so its targets are reachable by it.
         self.biped_spec = robot.BIPED_SPEC
-        self.reference: ReferenceTrajectory = generate_reference(model, self.biped_spec, self.gait, self.dt)
-        self._extend_reference(len(self.reference))
+        self._tracker = ReferenceTracker(model, self.data, self.biped_spec, robot.ACTUATED_JOINTS, self.gait, self._dt)
+        self.reference = self._tracker.reference
         self._step_index = 0
-        self._com_before = np.zeros(3)
+        self._com = [0.0, 0.0, 0.0]
 
+        self._obs_views = self._observation_views()
         self.observation_structure = {
             "skipped_qpos": 2 * exclude_current_positions_from_observation,
             "qpos": model.nq - 2 * exclude_current_positions_from_observation,
@@ -340,135 +351,109 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         except ValueError as error:
             raise ValueError(f"xml_file {self.fullpath!r} is not a valid MuJoCo model: {error}") from error
 
-    def _extend_reference(self, n: int) -> None:
-        """Hold the reference for the first ``n`` steps as flat arrays, for cheap indexing."""
-        table = self.reference.extended(n)
-        self._ref_com = table.com
-        self._ref_feet = table.feet
-        self._ref_joints = table.qpos[:, self._joint_qpos]
-        self._ref_phase = self.reference.phase(np.arange(n))
-
     @property
     def is_healthy(self) -> bool:
-        min_z, max_z = self._healthy_z_range
-        z = self.data.qpos[2]
-        return bool(min_z < z < max_z) and bool(np.isfinite(self.data.qpos).all() and np.isfinite(self.data.qvel).all())
+        """Waist height within ``healthy_z_range`` and no physics divergence since reset.
+
+        MuJoCo never leaves NaN or inf in the state: on divergence it warns and resets the
+        simulation (time included) to ``qpos0``. A clock behind the step count reveals that
+        reset, and the episode counts as unhealthy from then on.
+        """
+        d = self.data
+        return self._min_z < d.qpos[2] < self._max_z and d.time > (self._step_index - 0.5) * self._dt
+
+    def _observation_views(self) -> list[np.ndarray]:
+        """Views of the observed MjData fields; MjData's buffers never move, so they stay live."""
+        d = self.data
+        views = [d.qpos[2:] if self._exclude_current_positions_from_observation else d.qpos, d.qvel]
+        if self._include_cinert_in_observation:
+            views.append(d.cinert.ravel())
+        if self._include_cvel_in_observation:
+            views.append(d.cvel.ravel())
+        if self._include_qfrc_actuator_in_observation:
+            views.append(d.qfrc_actuator)
+        if self._include_cfrc_ext_in_observation:
+            views.append(d.cfrc_ext.ravel())
+        return views
 
     def _get_obs(self) -> np.ndarray:
-        d = self.data
-        parts = [d.qpos[2:] if self._exclude_current_positions_from_observation else d.qpos, d.qvel]
-        if self._include_cinert_in_observation:
-            parts.append(d.cinert.ravel())
-        if self._include_cvel_in_observation:
-            parts.append(d.cvel.ravel())
-        if self._include_qfrc_actuator_in_observation:
-            parts.append(d.qfrc_actuator)
-        if self._include_cfrc_ext_in_observation:
-            parts.append(d.cfrc_ext.ravel())
         if self._include_gait_phase_in_observation:
-            phase = self._ref_phase[self._step_index]
-            parts.append((np.sin(phase), np.cos(phase)))
-        return np.concatenate(parts)
+            phase = self._tracker.phase[self._step_index]
+            return np.concatenate([*self._obs_views, (math.sin(phase), math.cos(phase))])
+        return np.concatenate(self._obs_views)
 
     def _check_action(self, action) -> np.ndarray:
-        action = np.asarray(action)
-        if action.shape != self.action_space.shape:
-            raise ValueError(f"action must have shape {self.action_space.shape}, got {action.shape}")
-        if not np.isfinite(action).all():
+        if type(action) is not np.ndarray:
+            action = np.asarray(action)
+        if action.shape != self._action_shape:
+            raise ValueError(f"action must have shape {self._action_shape}, got {action.shape}")
+        # One dot product finds NaN or inf; the exact test runs only if it overflowed.
+        if not math.isfinite(action.dot(action)) and not np.isfinite(action).all():
             raise ValueError(f"action must be finite, got {action}")
         return action
 
     def step(self, action):
         action = self._check_action(action)
         d = self.data
-        com_before = self._com_before
-        np.clip(action, self.action_space.low, self.action_space.high, out=d.ctrl)
+        np.minimum(np.maximum(action, self._ctrl_low), self._ctrl_high, out=d.ctrl)
         mujoco.mj_step(self.model, d, nstep=self.frame_skip)
         if self._include_cfrc_ext_in_observation:
             # cfrc_ext is filled by the RNE post-constraint pass only (MuJoCo >= 2.0).
             mujoco.mj_rnePostConstraint(self.model, d)
         self._step_index += 1
-        if self._step_index >= len(self._ref_com):
-            self._extend_reference(2 * len(self._ref_com))
+        if self._step_index >= self._tracker.length:
+            self._tracker.ensure(self._step_index)
 
-        com = d.subtree_com[self._root].copy()
-        self._com_before = com
-        displacement = com - com_before
+        measured = self._tracker.measure()
+        (x_before, y_before, z_before), com = self._com, measured[0:3].tolist()
+        self._com = com
+        displacement = (com[0] - x_before, com[1] - y_before, com[2] - z_before)
         observation = self._get_obs()
-        reward, reward_info = self._get_rew(displacement)
-        terminated = self._terminate_when_unhealthy and not self.is_healthy
-        info = {**self._get_info(com), **reward_info}
+        healthy = self.is_healthy
+        reward, reward_info = self._get_rew(displacement, measured, healthy)
+        terminated = self._terminate_when_unhealthy and not healthy
+        info = {
+            **self._get_info(measured),
+            "x_velocity": displacement[0] / self._dt,
+            "y_velocity": displacement[1] / self._dt,
+            **reward_info,
+        }
 
         if self.render_mode == "human":
             self.render()
         # truncation=False as the time limit is handled by the `TimeLimit` wrapper added during `make`
         return observation, reward, terminated, False, info
 
-    def _tracking_errors(self) -> tuple[float, float, float]:
-        """Squared distances of CoM, soles and joints from the current reference sample."""
-        d, k = self.data, self._step_index
-        com_error = d.subtree_com[self._root] - self._ref_com[k]
-        feet_error = d.site_xpos[self._feet] - self._ref_feet[k]
-        joint_error = d.qpos[self._joint_qpos] - self._ref_joints[k]
-        return float(com_error @ com_error), float(np.sum(feet_error * feet_error)), float(joint_error @ joint_error)
-
-    def _get_rew(self, displacement: np.ndarray) -> tuple[float, dict[str, float]]:
-        d = self.data
-        forward_reward = self._forward_reward_weight * float(displacement @ self._forward) / self.dt
-        healthy_reward = self._healthy_reward * self.is_healthy
-
-        com_error, feet_error, joint_error = self._tracking_errors()
-        if self._use_reference:
-            tracking = (
-                self._com_tracking_weight * com_error
-                + self._feet_tracking_weight * feet_error
-                + self._joint_tracking_weight * joint_error
-            )
-            robustness_reward = -0.5 * self._robustness_reward_weight * tracking
-        else:
-            robustness_reward = 0.0
-
-        # Actuator power; qfrc_actuator is zero on the free joint, so all dofs can be summed.
-        power = float(np.abs(d.qfrc_actuator * d.qvel).sum())
-        energy = power * self.dt
-        planar = float(displacement[0] ** 2 + displacement[1] ** 2)
-        if self._efficiency_form == "bounded":
-            transport = self._weight * np.sqrt(planar)
-            efficiency_reward = (
-                self._efficiency_reward_weight * transport / (transport + energy + self._efficiency_epsilon)
-            )
-        else:
-            efficiency_reward = self._efficiency_reward_weight * planar / (power + self._efficiency_epsilon)
-
-        ctrl_reward = -self._ctrl_cost_weight * float(d.ctrl @ d.ctrl)
-        reward = forward_reward + healthy_reward + robustness_reward + efficiency_reward + ctrl_reward
+    def _get_rew(
+        self, displacement: tuple[float, float, float], measured: np.ndarray, healthy: bool
+    ) -> tuple[float, dict[str, float | np.ndarray]]:
+        d, dt = self.data, self._dt
+        w_forward, w_survive, w_robust, w_com, w_feet, w_joint, w_ctrl = self._reward_weights
+        dx, dy, dz = displacement
+        fx, fy, fz = self._forward
+        forward_reward = w_forward * (dx * fx + dy * fy + dz * fz) / dt
+        healthy_reward = w_survive if healthy else 0.0
+        tracking_error = self._tracker.errors(measured, self._step_index)
+        com_error, feet_error, joint_error = tracking_error.tolist()
+        robustness_reward = -0.5 * w_robust * (w_com * com_error + w_feet * feet_error + w_joint * joint_error)
+        power = mechanical_power(d)
+        efficiency = self._efficiency(dx, dy, power)
+        ctrl_reward = -w_ctrl * float(d.ctrl.dot(d.ctrl))
+        reward = forward_reward + healthy_reward + robustness_reward + efficiency + ctrl_reward
         reward_info = {
             "reward_forward": forward_reward,
             "reward_survive": healthy_reward,
             "reward_robustness": robustness_reward,
-            "reward_efficiency": efficiency_reward,
+            "reward_efficiency": efficiency,
             "reward_ctrl": ctrl_reward,
-            "tracking_error_com": com_error,
-            "tracking_error_feet": feet_error,
-            "tracking_error_joints": joint_error,
-            "mechanical_energy": energy,
-            "displacement": float(np.sqrt(planar)),
+            "tracking_error": tracking_error,
+            "mechanical_energy": power * dt,
         }
         return reward, reward_info
 
-    def _get_info(self, com: np.ndarray) -> dict:
-        d, k = self.data, self._step_index
-        return {
-            "x_position": d.qpos[0],
-            "y_position": d.qpos[1],
-            "distance_from_origin": np.linalg.norm(d.qpos[0:2], ord=2),
-            "com": com.copy(),
-            "feet": d.site_xpos[self._feet].copy(),
-            "reference_com": self._ref_com[k].copy(),
-            "reference_feet": self._ref_feet[k].copy(),
-            "reference_joints": self._ref_joints[k].copy(),
-            "gait_phase": self._ref_phase[k],
-        }
+    def _get_info(self, measured: np.ndarray) -> dict[str, float | np.ndarray]:
+        x, y = self.data.qpos[:2].tolist()
+        return {"x_position": x, "y_position": y, "com": measured[0:3], **self._tracker.targets(self._step_index)}
 
     def reset_model(self) -> np.ndarray:
         noise_low = -self._reset_noise_scale
@@ -478,11 +463,12 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         qpos[3:7] /= np.linalg.norm(qpos[3:7])
         self.set_state(qpos, qvel)
         self._step_index = 0
-        self._com_before = self.data.subtree_com[self._root].copy()
+        self._measured = self._tracker.measure()
+        self._com = self._measured[0:3].tolist()
         return self._get_obs()
 
     def _get_reset_info(self) -> dict:
-        return self._get_info(self._com_before)
+        return self._get_info(self._measured)
 
 
 def _check_arguments(arguments: dict) -> None:
@@ -498,11 +484,6 @@ def _check_arguments(arguments: dict) -> None:
             raise ValueError(f"{name} must be a finite number, got {value!r}")
     if arguments["reset_noise_scale"] < 0:
         raise ValueError(f"reset_noise_scale must be non-negative, got {arguments['reset_noise_scale']!r}")
-    if arguments["efficiency_form"] not in EFFICIENCY_FORMS:
-        raise ValueError(f"efficiency_form must be one of {EFFICIENCY_FORMS}, got {arguments['efficiency_form']!r}")
-    epsilon = arguments["efficiency_epsilon"]
-    if not (isinstance(epsilon, (int, float, np.number)) and np.isfinite(epsilon) and epsilon > 0):
-        raise ValueError(f"efficiency_epsilon must be a positive number, got {epsilon!r}")
     low, high = arguments["healthy_z_range"]
     if not low < high:
         raise ValueError(f"healthy_z_range must be (low, high) with low < high, got {arguments['healthy_z_range']!r}")

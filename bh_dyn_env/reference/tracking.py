@@ -1,0 +1,104 @@
+"""Tracking a reference on a running simulation: the targets and errors of each step."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from bh_dyn_env.reference.ik import BipedSpec
+from bh_dyn_env.reference.lipm import GaitParameters
+from bh_dyn_env.reference.trajectory import ReferenceTrajectory, generate_reference
+
+__all__ = ["ReferenceTracker", "as_slice", "name_ids"]
+
+
+def name_ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: tuple[str, ...]) -> np.ndarray:
+    """Ids of named model elements, with an error naming any that is missing."""
+    ids = np.array([mujoco.mj_name2id(model, kind, name) for name in names], dtype=int)
+    missing = [name for name, i in zip(names, ids, strict=True) if i < 0]
+    if missing:
+        raise ValueError(f"the model has no {kind.name.removeprefix('mjOBJ_').lower()} named {', '.join(missing)}")
+    return ids
+
+
+def as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """A slice for consecutive indices (indexing gives a view, no copy), else the indices."""
+    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
+        return slice(int(index[0]), int(index[0]) + len(index))
+    return index
+
+
+class ReferenceTracker:
+    """The LIPM reference of a model, indexed by control step, and the errors against it.
+
+    Measurements and targets share one layout: the whole-body CoM (3), the two foot sites
+    (2 x 3) and the tracked joint angles.
+
+    Args:
+        model: The biped's model; the reference is generated on it.
+        data: The simulation whose state is measured.
+        spec: Root body, foot frames (sites) and IK joints of the biped.
+        joints: Joints whose angles are tracked (the actuated ones).
+        gait: Gait parameters of the reference.
+        dt: Control period (s); sample ``k`` is the target at ``k * dt`` after reset.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        spec: BipedSpec,
+        joints: tuple[str, ...],
+        gait: GaitParameters,
+        dt: float,
+    ):
+        self.reference: ReferenceTrajectory = generate_reference(model, spec, gait, dt)
+        self.data = data
+        self.root = int(name_ids(model, mujoco.mjtObj.mjOBJ_BODY, (spec.root_body,))[0])
+        self.feet = as_slice(name_ids(model, mujoco.mjtObj.mjOBJ_SITE, spec.feet))
+        self.joint_qpos = as_slice(model.jnt_qposadr[name_ids(model, mujoco.mjtObj.mjOBJ_JOINT, joints)])
+        # Live views when the indices are contiguous (MjData's buffers never move).
+        contiguous = isinstance(self.feet, slice) and isinstance(self.joint_qpos, slice)
+        self._views = (
+            (data.subtree_com[self.root], data.site_xpos[self.feet].ravel(), data.qpos[self.joint_qpos])
+            if contiguous
+            else None
+        )
+        n_joints = len(joints)
+        # Sums squared errors into (CoM, feet, joints) in one product.
+        self._groups = np.zeros((9 + n_joints, 3))
+        self._groups[0:3, 0] = self._groups[3:9, 1] = self._groups[9:, 2] = 1.0
+        self._extend(len(self.reference))
+
+    def _extend(self, n: int) -> None:
+        """Hold the first ``n`` samples as flat tables, for cheap indexing in the step."""
+        table = self.reference.extended(n)
+        self.com = table.com
+        self.feet_targets = table.feet
+        self.joint_targets = np.ascontiguousarray(table.qpos[:, self.joint_qpos])
+        self.phase = self.reference.phase(np.arange(n))
+        self._rows = np.hstack([self.com, self.feet_targets.reshape(n, -1), self.joint_targets])
+        self.length = n
+
+    def ensure(self, k: int) -> None:
+        """Make sample ``k`` available, extending the tables periodically when needed."""
+        if k >= self.length:
+            self._extend(max(2 * self.length, k + 1))
+
+    def measure(self) -> np.ndarray:
+        """The current CoM, foot sites and joint angles, as a new vector laid out like the targets."""
+        if self._views is not None:
+            return np.concatenate(self._views)
+        d = self.data
+        return np.concatenate((d.subtree_com[self.root], d.site_xpos[self.feet].ravel(), d.qpos[self.joint_qpos]))
+
+    def errors(self, measured: np.ndarray, k: int) -> np.ndarray:
+        """Squared distances ``[CoM, feet, joints]`` of a measurement from sample ``k``."""
+        error = measured - self._rows[k]
+        error *= error
+        return error.dot(self._groups)
+
+    def targets(self, k: int) -> dict[str, np.ndarray]:
+        """The targets of sample ``k`` for ``info``, in an array of their own."""
+        row = self._rows[k].copy()
+        return {"reference_com": row[0:3], "reference_feet": row[3:9].reshape(2, 3), "reference_joints": row[9:]}
