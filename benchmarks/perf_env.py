@@ -1,0 +1,338 @@
+"""Performance of bh-dyn-env, side by side with its physics floor and Gymnasium's Humanoid-v5.
+
+Prints, from one run: environment steps/s (unwrapped and through ``make``) against the physics
+floor (the same actions from the same states through raw ``mj_step(nstep=frame_skip)``),
+reference generation time, ``import`` + ``make`` time, vector-env throughput with 1 and 2
+processes, SB3 SAC training steps/s, and the peak memory of one environment. Every timing is
+the median of repeated runs, with min and max.
+
+    python benchmarks/perf_env.py                 # full sizes (a few minutes on 2 cores)
+    python benchmarks/perf_env.py --quick         # tiny sizes, a smoke check of the script
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import subprocess
+import sys
+import textwrap
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import gymnasium as gym
+import mo_gymnasium as mo_gym
+import mujoco
+import numpy as np
+import tyro
+
+import bh_dyn_env
+
+TARGETS = {
+    "bh-dyn-v0 unwrapped / floor": (">=", 0.85),
+    "reference 30 s, cold (s)": ("<=", 1.0),
+    "make, warm cache (s)": ("<=", 0.3),
+    "async 2 / 1 processes": (">=", 1.6),
+    "SAC bh-dyn-v0 / Humanoid-v5": (">=", 0.95),
+    "one env peak RSS (MB)": ("<=", 150.0),
+}
+
+
+@dataclass
+class Args:
+    """Sizes of the measurements."""
+
+    steps: int = 3000
+    """Environment steps per timing run."""
+    repeats: int = 7
+    """Timing runs per figure; the median is reported with min and max."""
+    vector_steps: int = 2000
+    """Steps per sub-environment in the vector-env measurement."""
+    sac_updates: int = 1000
+    """SAC gradient updates timed per environment (after 256 warm-up steps)."""
+    subprocess_repeats: int = 3
+    """Fresh interpreters for the cold-start figures (reference, import + make, memory)."""
+    quick: bool = False
+    """Tiny sizes: checks that the script runs and prints every figure."""
+    json_out: Path | None = None
+    """Also write the figures to this JSON file."""
+
+    def __post_init__(self) -> None:
+        if self.quick:
+            self.steps, self.repeats, self.vector_steps, self.sac_updates, self.subprocess_repeats = 200, 2, 100, 20, 1
+
+
+def summary(samples: list[float]) -> dict[str, float]:
+    return {"median": statistics.median(samples), "min": min(samples), "max": max(samples)}
+
+
+def record_workload(env_id: str, steps: int, seed: int = 0):
+    """Seeded uniform actions and, for each episode start, its step index and reset state.
+
+    Only the first reset is seeded, as in a training loop; re-seeding costs more than a step.
+    """
+    env = mo_gym.make(env_id)
+    rng = np.random.default_rng(seed)
+    actions = rng.uniform(env.action_space.low, env.action_space.high, (steps, *env.action_space.shape))
+    actions = actions.astype(env.action_space.dtype)
+    base = env.unwrapped
+    env.reset(seed=seed)
+    resets = {0: (seed, base.data.qpos.copy(), base.data.qvel.copy())}
+    for k, action in enumerate(actions):
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+            resets[k + 1] = (None, base.data.qpos.copy(), base.data.qvel.copy())
+    final = base.data.qpos.copy()
+    env.close()
+    return actions, resets, final
+
+
+def time_env(env: gym.Env, actions: np.ndarray, resets: dict) -> tuple[float, np.ndarray]:
+    """Seconds to step ``env`` through the workload, and its final qpos."""
+    step, reset = env.step, env.reset
+    env.reset(seed=resets[0][0])  # the generator state the workload was recorded with
+    start = time.perf_counter()
+    for k, action in enumerate(actions):
+        if k in resets and k:
+            reset()
+        step(action)
+    elapsed = time.perf_counter() - start
+    return elapsed, env.unwrapped.data.qpos.copy()
+
+
+def time_floor(env: gym.Env, actions: np.ndarray, resets: dict) -> tuple[float, np.ndarray]:
+    """Seconds for raw mj_step through the same actions from the same states."""
+    base = env.unwrapped
+    model, data, n = base.model, base.data, base.frame_skip
+    low, high = base.action_space.low.astype(np.float64), base.action_space.high.astype(np.float64)
+    controls = np.clip(actions, low, high)  # what the environment applies
+    mj_step, mj_reset, mj_forward = mujoco.mj_step, mujoco.mj_resetData, mujoco.mj_forward
+    start = time.perf_counter()
+    for k, ctrl in enumerate(controls):
+        if k in resets:
+            mj_reset(model, data)
+            data.qpos[:], data.qvel[:] = resets[k][1], resets[k][2]
+            mj_forward(model, data)
+        data.ctrl[:] = ctrl
+        mj_step(model, data, nstep=n)
+    elapsed = time.perf_counter() - start
+    return elapsed, data.qpos.copy()
+
+
+def env_throughput(args: Args) -> dict:
+    results = {}
+    for env_id in ("bh-dyn-v0", "mo-bh-dyn-v0", "Humanoid-v5"):
+        actions, resets, final = record_workload(env_id, args.steps)
+        unwrapped = mo_gym.make(env_id).unwrapped
+        # gym.make as users call it; MO-Gymnasium's make only drops the scalar-reward checker.
+        made = (mo_gym.make if env_id.startswith("mo-") else gym.make)(env_id)
+        times = {"unwrapped": [], "make": [], "floor": []}
+        for _ in range(args.repeats):
+            # The floor runs right before the env, so each ratio compares like machine states.
+            elapsed, qpos = time_floor(unwrapped, actions, resets)
+            assert np.array_equal(qpos, final), f"{env_id} floor: not the same states as the environment"
+            times["floor"].append(len(actions) / elapsed)
+            for name, env in (("unwrapped", unwrapped), ("make", made)):
+                elapsed, qpos = time_env(env, actions, resets)
+                assert np.array_equal(qpos, final), f"{env_id} {name}: the workload did not replay"
+                times[name].append(len(actions) / elapsed)
+        results[env_id] = {name: summary(v) for name, v in times.items()}
+        for name in ("unwrapped", "make"):
+            ratios = [e / f for e, f in zip(times[name], times["floor"], strict=True)]
+            results[env_id][f"{name} / floor"] = summary(ratios)
+        results[env_id]["episodes"] = len(resets)
+    return results
+
+
+def run_fresh(code: str) -> dict:
+    """Run ``code`` in a fresh interpreter; it prints one JSON object."""
+    out = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+REFERENCE_CODE = """
+    import json, time
+    import mujoco
+    from bh_dyn_env import robot
+    from bh_dyn_env.reference import GaitParameters, generate_reference
+    model = mujoco.MjModel.from_xml_path(str(robot.SCENE_XML))
+    start = time.perf_counter()
+    reference = generate_reference(model, robot.BIPED_SPEC, GaitParameters(), 0.01, use_cache=False).extended(3000)
+    print(json.dumps({"seconds": time.perf_counter() - start, "samples": len(reference)}))
+"""
+
+MAKE_CODE = """
+    import json, time
+    start = time.perf_counter()
+    import gymnasium as gym
+    import bh_dyn_env
+    imported = time.perf_counter()
+    env = gym.make("bh-dyn-v0")
+    made = time.perf_counter()
+    print(json.dumps({"import": imported - start, "make": made - imported}))
+"""
+
+MEMORY_CODE = """
+    import json, resource
+    import numpy as np
+    import gymnasium as gym
+    import bh_dyn_env
+    env = gym.make("bh-dyn-v0")
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(STEPS):
+        _, _, terminated, truncated, _ = env.step(rng.uniform(-1, 1, 14).astype(np.float32))
+        if terminated or truncated:
+            env.reset()
+    print(json.dumps({"peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def cold_starts(args: Args) -> dict:
+    reference = [run_fresh(REFERENCE_CODE) for _ in range(args.subprocess_repeats)]
+    make = [run_fresh(MAKE_CODE) for _ in range(args.subprocess_repeats)]
+    memory = [run_fresh(MEMORY_CODE.replace("STEPS", str(args.steps))) for _ in range(args.subprocess_repeats)]
+    return {
+        "reference_30s_cold": summary([r["seconds"] for r in reference]),
+        "reference_samples": reference[0]["samples"],
+        "import": summary([m["import"] for m in make]),
+        "make_warm_cache": summary([m["make"] for m in make]),
+        "peak_rss_mb": summary([m["peak_rss_mb"] for m in memory]),
+    }
+
+
+def vector_throughput(args: Args) -> dict:
+    results = {}
+    for n in (1, 2):
+        rates = []
+        for _ in range(max(1, args.repeats // 2)):
+            envs = gym.vector.AsyncVectorEnv([lambda: gym.make("bh-dyn-v0") for _ in range(n)])
+            envs.reset(seed=0)
+            rng = np.random.default_rng(0)
+            actions = rng.uniform(-1, 1, (args.vector_steps, n, 14)).astype(np.float32)
+            start = time.perf_counter()
+            for action in actions:
+                envs.step(action)
+            rates.append(n * args.vector_steps / (time.perf_counter() - start))
+            envs.close()
+        results[n] = summary(rates)
+    results["2 / 1"] = results[2]["median"] / results[1]["median"]
+    return results
+
+
+SAC_ARMS = {
+    "bh-dyn-v0": ("bh-dyn-v0", {}),
+    "Humanoid-v5": ("Humanoid-v5", {}),
+    # Table II's 455-dim observation makes SAC's networks larger than Humanoid's 348; without
+    # cfrc_ext it has 347 dims, which separates the network's cost from the environment's.
+    "bh-dyn-v0, 347-dim obs": ("bh-dyn-v0", {"include_cfrc_ext_in_observation": False}),
+}
+
+
+def sac_throughput(args: Args) -> dict:
+    import torch
+    from stable_baselines3 import SAC
+
+    torch.set_num_threads(1)
+    warmup = 256
+    results = {}
+    for label, (env_id, kwargs) in SAC_ARMS.items():
+        rates, env_seconds = [], []
+        for repeat in range(max(1, args.repeats // 3)):
+            env = gym.make(env_id, **kwargs)
+            model = SAC("MlpPolicy", env, learning_starts=warmup, batch_size=256, seed=repeat, device="cpu")
+            model.learn(warmup, progress_bar=False)  # fill the buffer; no updates yet
+            start = time.perf_counter()
+            model.learn(args.sac_updates, reset_num_timesteps=False, progress_bar=False)
+            rates.append(args.sac_updates / (time.perf_counter() - start))
+            # The env's own share: the same number of steps with random actions.
+            actions = np.random.default_rng(repeat).uniform(-1, 1, (args.sac_updates, *env.action_space.shape))
+            env.reset(seed=repeat)
+            start = time.perf_counter()
+            for action in actions.astype(np.float32):
+                _, _, terminated, truncated, _ = env.step(action)
+                if terminated or truncated:
+                    env.reset()
+            env_seconds.append((time.perf_counter() - start) / args.sac_updates)
+            env.close()
+        share = statistics.median(env_seconds) * statistics.median(rates)
+        results[label] = {"steps_per_s": summary(rates), "env_share": share, "obs_dim": env.observation_space.shape[0]}
+    humanoid = results["Humanoid-v5"]["steps_per_s"]["median"]
+    results["bh-dyn-v0 / Humanoid-v5"] = results["bh-dyn-v0"]["steps_per_s"]["median"] / humanoid
+    results["347-dim / Humanoid-v5"] = results["bh-dyn-v0, 347-dim obs"]["steps_per_s"]["median"] / humanoid
+    return results
+
+
+def fmt(s: dict, unit: str = "", digits: int = 0) -> str:
+    """Median with min and max."""
+    return f"{s['median']:,.{digits}f}{unit} (min {s['min']:,.{digits}f}, max {s['max']:,.{digits}f})"
+
+
+def verdict(name: str, value: float) -> str:
+    op, bound = TARGETS[name]
+    ok = value >= bound if op == ">=" else value <= bound
+    return f"{'meets' if ok else 'MISSES'} target {op} {bound}"
+
+
+def report(figures: dict, args: Args) -> None:
+    print("\n== Environment steps/s against the physics floor (raw mj_step, same actions and states) ==")
+    for env_id, r in figures["env"].items():
+        print(f"{env_id:14s} unwrapped {fmt(r['unwrapped'])}   make {fmt(r['make'])}   floor {fmt(r['floor'])}")
+        ratios = (
+            f"unwrapped/floor {fmt(r['unwrapped / floor'], digits=3)}   make/floor {fmt(r['make / floor'], digits=3)}"
+        )
+        print(f"{'':14s} {ratios}   ({r['episodes']} episodes)")
+    ratio = figures["env"]["bh-dyn-v0"]["unwrapped / floor"]["median"]
+    print(f"bh-dyn-v0 unwrapped / floor = {ratio:.3f}: {verdict('bh-dyn-v0 unwrapped / floor', ratio)}")
+
+    cold = figures["cold"]
+    print("\n== Cold starts (fresh interpreters) ==")
+    reference = cold["reference_30s_cold"]
+    print(f"reference, 30 s of gait ({cold['reference_samples']} samples), no cache: {fmt(reference, ' s', 3)}: "
+          f"{verdict('reference 30 s, cold (s)', reference['median'])}")  # fmt: skip
+    print(f"import bh_dyn_env + gymnasium: {fmt(cold['import'], ' s', 3)}")
+    make = cold["make_warm_cache"]
+    print(
+        f"gym.make('bh-dyn-v0'), shipped cache: {fmt(make, ' s', 3)}: {verdict('make, warm cache (s)', make['median'])}"
+    )
+    rss = cold["peak_rss_mb"]
+    print(f"one env, {args.steps} random steps, peak RSS: {fmt(rss, ' MB', 1)}: "
+          f"{verdict('one env peak RSS (MB)', rss['median'])}")  # fmt: skip
+
+    vector = figures["vector"]
+    print("\n== AsyncVectorEnv throughput, bh-dyn-v0 (total steps/s) ==")
+    print(f"1 process {fmt(vector[1])}   2 processes {fmt(vector[2])}   "
+          f"2/1 = {vector['2 / 1']:.2f}: {verdict('async 2 / 1 processes', vector['2 / 1'])}")  # fmt: skip
+
+    sac = figures["sac"]
+    print(f"\n== SB3 SAC training steps/s, {args.sac_updates} updates, batch 256, 1 torch thread ==")
+    for label in SAC_ARMS:
+        arm = sac[label]
+        print(f"{label:24s} obs {arm['obs_dim']:3d}   {fmt(arm['steps_per_s'], digits=1)}   "
+              f"env share of step time {arm['env_share']:.1%}")  # fmt: skip
+    ratio = sac["bh-dyn-v0 / Humanoid-v5"]
+    print(f"bh-dyn-v0 / Humanoid-v5 = {ratio:.3f}: {verdict('SAC bh-dyn-v0 / Humanoid-v5', ratio)}")
+    print(f"bh-dyn-v0 with a 347-dim observation / Humanoid-v5 = {sac['347-dim / Humanoid-v5']:.3f}")
+
+
+def main(args: Args) -> dict:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    print(f"bh-dyn-env {bh_dyn_env.__version__}, MuJoCo {mujoco.__version__}, {os.cpu_count()} CPUs, "
+          f"steps={args.steps}, repeats={args.repeats}")  # fmt: skip
+    figures = {
+        "env": env_throughput(args),
+        "cold": cold_starts(args),
+        "vector": vector_throughput(args),
+        "sac": sac_throughput(args),
+    }
+    report(figures, args)
+    if args.json_out:
+        args.json_out.write_text(json.dumps(figures, indent=2, default=str))
+    return figures
+
+
+if __name__ == "__main__":
+    main(tyro.cli(Args))

@@ -1,0 +1,45 @@
+"""benchmarks/perf_env.py runs at tiny sizes and prints every figure (no timing is asserted)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_perf_script_prints_every_figure(tmp_path):
+    """The quick preset prints each figure the issue asks for and writes them as JSON."""
+    out = tmp_path / "perf.json"
+    result = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "perf_env.py"), "--quick", "--json-out", str(out)],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=600,
+    )
+    text = result.stdout
+    for env_id in ("bh-dyn-v0", "mo-bh-dyn-v0", "Humanoid-v5"):
+        assert f"{env_id} " in text
+    for figure in (
+        "unwrapped/floor",
+        "make/floor",
+        "reference, 30 s of gait",
+        "import bh_dyn_env",
+        "gym.make('bh-dyn-v0'), shipped cache",
+        "peak RSS",
+        "1 process",
+        "2 processes",
+        "SB3 SAC training steps/s",
+        "bh-dyn-v0 / Humanoid-v5",
+        "347-dim observation / Humanoid-v5",
+    ):
+        assert figure in text, figure
+    assert text.count("target") >= 6  # every target is checked against its measured figure
+    figures = json.loads(out.read_text())
+    assert figures["cold"]["reference_samples"] == 3000
+    for env_id in ("bh-dyn-v0", "mo-bh-dyn-v0", "Humanoid-v5"):
+        assert figures["env"][env_id]["floor"]["median"] > 0
+        assert figures["env"][env_id]["unwrapped / floor"]["median"] > 0
