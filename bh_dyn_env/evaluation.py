@@ -1,0 +1,426 @@
+"""Robustness evaluation: a policy walking under pushes, friction, mass, noise and rough ground.
+
+The paper rewards robustness (tracking the LIPM reference) but never measures it. This module
+measures it: it runs a policy for several seeds under each perturbation condition and reports
+survival rate, distance, mean forward speed, cost of transport (mechanical energy over weight
+times distance) and reference tracking error, as JSON, a plot and a table::
+
+    python -m bh_dyn_env.evaluation --policy zero --seeds 5 --out runs/robustness
+    python -m bh_dyn_env.evaluation --policy path/to/sac_model.zip --algo sac --out runs/robustness
+
+or from Python::
+
+    from bh_dyn_env.evaluation import evaluate
+    report = evaluate(model)            # an SB3 model, a callable obs -> action, ...
+    report = evaluate(agent, weights=w)  # a morl-baselines agent with a weight vector
+    print(report.table())
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+import bh_dyn_env  # noqa: F401  (registers the environments)
+from bh_dyn_env.perturbations import FrictionScale, MassScale, ObservationNoise, Push, RoughTerrain
+
+__all__ = [
+    "Condition",
+    "ConditionResult",
+    "Baseline",
+    "EpisodeResult",
+    "RobustnessReport",
+    "as_policy",
+    "default_conditions",
+    "evaluate",
+    "hold_policy",
+]
+
+Policy = Callable[[np.ndarray], np.ndarray]
+# Below this forward distance (m) the cost of transport is not defined.
+MIN_DISTANCE = 0.05
+
+
+@dataclass(frozen=True)
+class Condition:
+    """A perturbation condition: a wrapper applied to the environment, and env keywords.
+
+    Attributes:
+        name: Short name used in reports.
+        description: What the condition does, in words.
+        wrap: Wraps a freshly made environment; ``None`` leaves it nominal.
+        env_kwargs: Keyword arguments for ``gym.make`` (e.g. another scene).
+    """
+
+    name: str
+    description: str
+    wrap: Callable[[gym.Env], gym.Env] | None = None
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+
+
+def _action_noise(sigma: float) -> Callable[[gym.Env], gym.Env]:
+    def wrap(env: gym.Env) -> gym.Env:
+        from bh_dyn_env.wrappers import ActionNoise
+
+        return ActionNoise(env, sigma=sigma)
+
+    return wrap
+
+
+def default_conditions() -> tuple[Condition, ...]:
+    """The standard set: nominal, one or two strengths of each perturbation."""
+    return (
+        Condition("nominal", "no perturbation"),
+        Condition("push_0.3", "0.3 m/s kick every 2 s", lambda env: Push(env, speed=0.3, interval=2.0)),
+        Condition("push_0.6", "0.6 m/s kick every 2 s", lambda env: Push(env, speed=0.6, interval=2.0)),
+        Condition("friction_0.5", "floor friction x 0.5", lambda env: FrictionScale(env, scale=0.5)),
+        Condition("mass_1.2", "link masses x 1.2", lambda env: MassScale(env, scale=1.2)),
+        Condition("actuator_noise_0.1", "actuator noise, 10% of the torque range", _action_noise(0.1)),
+        Condition("obs_noise_0.05", "observation noise, std 0.05", lambda env: ObservationNoise(env, sigma=0.05)),
+        Condition(
+            "rough_0.03",
+            "bumps up to 3 cm",
+            lambda env: RoughTerrain(env, height=0.03),
+            {"xml_file": "scene_rough.xml"},
+        ),
+    )
+
+
+def as_policy(policy: Any, weights: Sequence[float] | None = None) -> Policy:
+    """A callable obs -> action from an SB3 model, a morl-baselines agent and weights, or a callable.
+
+    Args:
+        policy: An object with SB3's ``predict`` (used deterministically), an object with
+            morl-baselines' ``eval(obs, w)`` (needs ``weights``), or a callable.
+        weights: Preference weights for a multi-objective agent.
+    """
+    if weights is not None:
+        if not hasattr(policy, "eval"):
+            raise ValueError("weights were given, but the policy has no morl-baselines eval(obs, w) method")
+        w = np.asarray(weights, dtype=np.float32)
+        return lambda obs: policy.eval(obs, w)
+    if hasattr(policy, "predict"):
+        return lambda obs: policy.predict(obs, deterministic=True)[0]
+    if callable(policy):
+        return policy
+    raise ValueError(f"policy must be an SB3 model, a morl-baselines agent with weights, or a callable, got {policy!r}")
+
+
+def zero_policy(env: gym.Env) -> Policy:
+    """All-zero torques."""
+    action = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
+    return lambda obs: action
+
+
+def random_policy(env: gym.Env, seed: int = 0) -> Policy:
+    """Uniform random actions, seeded."""
+    env.action_space.seed(seed)
+    return lambda obs: env.action_space.sample()
+
+
+def hold_policy(env: gym.Env, kp: float = 500.0, kd: float = 5.0) -> Policy:
+    """A joint-space PD controller holding the home posture: a standing baseline.
+
+    Reads joint angles and rates from the simulation rather than the observation, so it works
+    with any observation layout.
+    """
+    base = env.unwrapped
+    model, data = base.model, base.data
+    joints = model.actuator_trnid[:, 0]
+    qpos, dofs = model.jnt_qposadr[joints], model.jnt_dofadr[joints]
+    target = base.init_qpos[qpos]
+    gear = model.actuator_gear[:, 0]
+    low, high = env.action_space.low, env.action_space.high
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        torque = kp * (target - data.qpos[qpos]) - kd * data.qvel[dofs]
+        return np.clip(torque / gear, low, high).astype(env.action_space.dtype)
+
+    return act
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """A policy built anew for each condition's environment, from its spaces or simulation.
+
+    Attributes:
+        name: Name in reports.
+        make: Builds the policy for an environment.
+    """
+
+    name: str
+    make: Callable[[gym.Env], Policy]
+
+
+BASELINES = {
+    "zero": Baseline("zero torque", zero_policy),
+    "random": Baseline("uniform random", random_policy),
+    "hold": Baseline("PD hold of home", hold_policy),
+}
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """Measured quantities of one episode.
+
+    Attributes:
+        seed: Reset seed.
+        survived: The episode reached ``max_steps`` without terminating.
+        steps: Steps taken.
+        distance: CoM displacement along the walking direction (m).
+        speed: Mean forward speed, distance over duration (m/s).
+        energy: Mechanical energy spent by the actuators, sum of |torque x joint speed| dt (J).
+        cost_of_transport: ``energy / (m g distance)``; ``None`` below 5 cm of progress.
+        com_error: Mean distance of the CoM from the reference (m).
+        feet_error: Mean distance of a sole from its reference (m, RMS over the two feet).
+        joint_error: Mean RMS joint-angle error from the reference (rad).
+    """
+
+    seed: int
+    survived: bool
+    steps: int
+    distance: float
+    speed: float
+    energy: float
+    cost_of_transport: float | None
+    com_error: float
+    feet_error: float
+    joint_error: float
+
+
+@dataclass(frozen=True)
+class ConditionResult:
+    """All episodes of one condition, and their aggregate."""
+
+    name: str
+    description: str
+    episodes: tuple[EpisodeResult, ...]
+
+    def summary(self) -> dict[str, float | None]:
+        """Survival rate, and mean and standard deviation of each measured quantity."""
+        out: dict[str, float | None] = {
+            "survival_rate": statistics.fmean(e.survived for e in self.episodes),
+            "episodes": len(self.episodes),
+        }
+        for key in ("distance", "speed", "energy", "cost_of_transport", "com_error", "feet_error", "joint_error"):
+            values = [getattr(e, key) for e in self.episodes if getattr(e, key) is not None]
+            out[key] = statistics.fmean(values) if values else None
+            out[f"{key}_std"] = statistics.pstdev(values) if values else None
+        return out
+
+
+@dataclass(frozen=True)
+class RobustnessReport:
+    """The result of :func:`evaluate`: one :class:`ConditionResult` per condition."""
+
+    env_id: str
+    policy: str
+    max_steps: int
+    seeds: tuple[int, ...]
+    conditions: tuple[ConditionResult, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "env_id": self.env_id,
+            "policy": self.policy,
+            "max_steps": self.max_steps,
+            "seeds": list(self.seeds),
+            "conditions": {
+                c.name: {
+                    "description": c.description,
+                    "summary": c.summary(),
+                    "episodes": [asdict(e) for e in c.episodes],
+                }
+                for c in self.conditions
+            },
+        }
+
+    def save_json(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.write_text(json.dumps(self.to_dict(), indent=2))
+        return path
+
+    def table(self) -> str:
+        """A plain-text table, one row per condition."""
+        header = f"{'condition':20s} {'survival':>8s} {'distance m':>11s} {'speed m/s':>10s} {'CoT':>7s} "
+        header += f"{'CoM err m':>10s} {'joint err rad':>13s}"
+        rows = [header, "-" * len(header)]
+        for condition in self.conditions:
+            s = condition.summary()
+            cot = "n/a" if s["cost_of_transport"] is None else f"{s['cost_of_transport']:.2f}"
+            rows.append(
+                f"{condition.name:20s} {s['survival_rate']:8.0%} {s['distance']:11.2f} {s['speed']:10.3f} {cot:>7s} "
+                f"{s['com_error']:10.3f} {s['joint_error']:13.3f}"
+            )
+        return "\n".join(rows)
+
+    def plot(self, path: str | Path) -> Path:
+        """Bar charts of survival, distance, speed, cost of transport and tracking error per condition."""
+        try:
+            import matplotlib
+
+            matplotlib.use("Agg")
+            import matplotlib.pyplot as plt
+        except ImportError as error:
+            raise ImportError("plotting needs matplotlib: pip install 'bh-dyn-env[train]'") from error
+        panels = [
+            ("survival_rate", "survival rate"),
+            ("distance", "distance (m)"),
+            ("speed", "forward speed (m/s)"),
+            ("cost_of_transport", "cost of transport"),
+            ("com_error", "CoM tracking error (m)"),
+            ("joint_error", "joint tracking error (rad)"),
+        ]
+        names = [c.name for c in self.conditions]
+        summaries = [c.summary() for c in self.conditions]
+        fig, axes = plt.subplots(2, 3, figsize=(15, 7), constrained_layout=True)
+        for ax, (key, label) in zip(axes.ravel(), panels, strict=True):
+            values = [s[key] if s[key] is not None else math.nan for s in summaries]
+            errors = [s.get(f"{key}_std") or 0.0 for s in summaries]
+            ax.bar(range(len(names)), values, yerr=errors, color="tab:blue", capsize=3)
+            ax.set_xticks(range(len(names)), names, rotation=45, ha="right", fontsize=8)
+            ax.set_title(label)
+        fig.suptitle(f"{self.policy} on {self.env_id}: {len(self.seeds)} seeds, up to {self.max_steps} steps")
+        path = Path(path)
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        return path
+
+
+def _run_episode(env: gym.Env, policy: Policy, seed: int, max_steps: int) -> EpisodeResult:
+    base = env.unwrapped
+    obs, info = env.reset(seed=seed)
+    forward = np.asarray(base.biped_spec.forward, dtype=float)
+    root = mujoco.mj_name2id(base.model, mujoco.mjtObj.mjOBJ_BODY, base.biped_spec.root_body)
+    weight = float(base.model.body_subtreemass[root] * np.linalg.norm(base.model.opt.gravity))
+    n_joints = len(info["reference_joints"])
+    start = np.array(info["com"])
+    energy = com = feet = joints = 0.0
+    terminated = truncated = False
+    steps = 0
+    while not (terminated or truncated) and steps < max_steps:
+        obs, _, terminated, truncated, info = env.step(policy(obs))
+        steps += 1
+        energy += info["mechanical_energy"]
+        com_sq, feet_sq, joint_sq = info["tracking_error"]
+        com += math.sqrt(com_sq)
+        feet += math.sqrt(feet_sq / 2)
+        joints += math.sqrt(joint_sq / n_joints)
+    distance = float((np.asarray(info["com"]) - start) @ forward)
+    return EpisodeResult(
+        seed=seed,
+        survived=not terminated,
+        steps=steps,
+        distance=distance,
+        speed=distance / (steps * base.dt),
+        energy=energy,
+        cost_of_transport=energy / (weight * distance) if distance > MIN_DISTANCE else None,
+        com_error=com / steps,
+        feet_error=feet / steps,
+        joint_error=joints / steps,
+    )
+
+
+def evaluate(
+    policy: Any,
+    env_id: str = "bh-dyn-v0",
+    conditions: Sequence[Condition] | None = None,
+    seeds: Sequence[int] = (0, 1, 2, 3, 4),
+    max_steps: int = 1000,
+    weights: Sequence[float] | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    policy_name: str | None = None,
+) -> RobustnessReport:
+    """Run ``policy`` for each seed under each condition and measure its gait.
+
+    Args:
+        policy: An SB3 model, a morl-baselines agent (with ``weights``), a callable obs ->
+            action, or a :class:`Baseline` built for each condition's environment.
+        env_id: A registered environment of this package (its info carries the measurements).
+        conditions: Perturbation conditions; :func:`default_conditions` by default.
+        seeds: One episode per seed and condition; the same seeds for every condition.
+        max_steps: Episode length limit (steps); reaching it counts as survival.
+        weights: Preference weights for a multi-objective agent.
+        env_kwargs: Keyword arguments for every environment (e.g. ``use_reference=False``).
+        policy_name: Name in the report; the policy's class name by default.
+    """
+    conditions = default_conditions() if conditions is None else tuple(conditions)
+    seeds = tuple(int(s) for s in seeds)
+    if not seeds:
+        raise ValueError("seeds must name at least one seed")
+    if max_steps < 1:
+        raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
+    names = [c.name for c in conditions]
+    if len(set(names)) != len(names):
+        raise ValueError(f"condition names must be unique, got {names}")
+    results = []
+    for condition in conditions:
+        kwargs = {**(env_kwargs or {}), **condition.env_kwargs}
+        env = gym.make(env_id, max_episode_steps=max_steps, disable_env_checker=True, **kwargs)
+        if not hasattr(env.unwrapped, "biped_spec"):
+            raise ValueError(f"{env_id!r} is not an environment of bh_dyn_env: evaluate needs its info and biped_spec")
+        if condition.wrap is not None:
+            env = condition.wrap(env)
+        act = _make_policy(policy, env, weights)
+        episodes = tuple(_run_episode(env, act, seed, max_steps) for seed in seeds)
+        results.append(ConditionResult(condition.name, condition.description, episodes))
+        env.close()
+    if policy_name is None:
+        policy_name = policy.name if isinstance(policy, Baseline) else type(policy).__name__
+    return RobustnessReport(env_id, policy_name, max_steps, seeds, tuple(results))
+
+
+def _make_policy(policy: Any, env: gym.Env, weights: Sequence[float] | None) -> Policy:
+    return policy.make(env) if isinstance(policy, Baseline) else as_policy(policy, weights)
+
+
+def _load_sb3(path: str, algo: str) -> Any:
+    try:
+        import stable_baselines3
+    except ImportError as error:
+        raise ImportError("loading SB3 models needs the train extra: pip install 'bh-dyn-env[train]'") from error
+    algorithm = getattr(stable_baselines3, algo.upper(), None)
+    if algorithm is None:
+        raise ValueError(f"--algo {algo!r} is not a Stable-Baselines3 algorithm")
+    return algorithm.load(path, device="cpu")
+
+
+def main(argv: Sequence[str] | None = None) -> RobustnessReport:
+    names = [c.name for c in default_conditions()]
+    parser = argparse.ArgumentParser(prog="python -m bh_dyn_env.evaluation", description=__doc__.splitlines()[0])
+    parser.add_argument("--policy", default="zero", help="zero, random, hold, or the path of a saved SB3 model")
+    parser.add_argument("--algo", default="sac", help="SB3 algorithm of a saved model (sac, td3, ...)")
+    parser.add_argument("--env", default="bh-dyn-v0", help="environment id")
+    parser.add_argument("--seeds", type=int, default=5, help="episodes per condition, seeds 0..N-1")
+    parser.add_argument("--max-steps", type=int, default=1000, help="episode length limit (steps)")
+    parser.add_argument("--conditions", nargs="+", choices=names, default=names, help="conditions to run")
+    parser.add_argument("--out", type=Path, default=Path("robustness"), help="output folder")
+    args = parser.parse_args(argv)
+    if args.policy in BASELINES:
+        policy = BASELINES[args.policy]
+    elif Path(args.policy).is_file():
+        policy = _load_sb3(args.policy, args.algo)
+    else:
+        parser.error(f"--policy {args.policy!r} is neither a baseline ({', '.join(BASELINES)}) nor a file")
+    conditions = [c for c in default_conditions() if c.name in args.conditions]
+    report = evaluate(policy, args.env, conditions, range(args.seeds), args.max_steps)
+    args.out.mkdir(parents=True, exist_ok=True)
+    report.save_json(args.out / "robustness.json")
+    report.plot(args.out / "robustness.png")
+    print(report.table())
+    print(f"\nwrote {args.out / 'robustness.json'} and {args.out / 'robustness.png'}")
+    return report
+
+
+if __name__ == "__main__":
+    main()

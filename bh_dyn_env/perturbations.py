@@ -1,0 +1,293 @@
+"""Perturbations for robustness tests and domain randomisation, as Gymnasium wrappers.
+
+Each wrapper draws from its own generator, seeded through ``reset(seed=...)``, so a perturbed
+run reproduces exactly; without a seed the generator continues. The perturbations follow
+common locomotion practice (MuJoCo Playground, legged_gym): velocity pushes, floor friction
+and link mass scaling, observation noise and uneven ground. Actuator noise is
+:class:`bh_dyn_env.wrappers.ActionNoise`.
+
+A scale given as a number is applied as is (an evaluation condition); a ``(low, high)`` pair
+is sampled uniformly at every reset (domain randomisation).
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from collections.abc import Sequence
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+__all__ = ["FrictionScale", "MassScale", "ObservationNoise", "Push", "RoughTerrain"]
+
+Scale = float | tuple[float, float]
+
+
+def _check_scale(name: str, scale: Scale) -> None:
+    """Raise a ValueError unless ``scale`` is a positive number or an ordered positive pair."""
+    values = scale if isinstance(scale, Sequence) else (scale,)
+    if len(values) not in (1, 2) or not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in values):
+        raise ValueError(f"{name} must be a positive number or a (low, high) pair of them, got {scale!r}")
+    if len(values) == 2 and values[0] > values[1]:
+        raise ValueError(f"{name} must be (low, high) with low <= high, got {scale!r}")
+
+
+class _SeededWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """A wrapper with a private generator, reseeded from ``reset(seed=...)``.
+
+    The wrapper's stream is derived from the seed and the wrapper's class, so it is
+    independent of the environment's own reset noise drawn from the same seed.
+    """
+
+    def __init__(self, env: gym.Env, **kwargs):
+        gym.utils.RecordConstructorArgs.__init__(self, **kwargs)
+        gym.Wrapper.__init__(self, env)
+        self._rng = np.random.default_rng()
+        self._tag = zlib.crc32(type(self).__name__.encode())
+
+    def _reseed(self, seed: int | None) -> None:
+        if seed is not None:
+            self._rng = np.random.default_rng([seed, self._tag])
+
+    def _sample(self, scale: Scale, size: int | None = None) -> float | np.ndarray:
+        if isinstance(scale, Sequence):
+            return self._rng.uniform(scale[0], scale[1], size)
+        return scale if size is None else np.full(size, float(scale))
+
+
+class Push(_SeededWrapper):
+    """Velocity kicks of the robot's root body at a fixed interval, in a random horizontal direction.
+
+    Args:
+        env: A MuJoCo environment whose root body has a free joint.
+        speed: Size of each kick (m/s), added to the root's horizontal velocity.
+        interval: Time between kicks (s); the first comes one interval after reset.
+        root_body: The kicked body; by default ``env.unwrapped.biped_spec.root_body``.
+
+    Example:
+        >>> import gymnasium as gym
+        >>> import bh_dyn_env
+        >>> from bh_dyn_env.perturbations import Push
+        >>> env = Push(gym.make("bh-dyn-v0"), speed=0.5, interval=1.0)
+        >>> obs, info = env.reset(seed=0)
+    """
+
+    def __init__(self, env: gym.Env, speed: float = 0.5, interval: float = 2.0, root_body: str | None = None):
+        if not (math.isfinite(speed) and speed >= 0):
+            raise ValueError(f"speed must be a non-negative number, got {speed!r}")
+        if not (math.isfinite(interval) and interval > 0):
+            raise ValueError(f"interval must be a positive number, got {interval!r}")
+        super().__init__(env, speed=speed, interval=interval, root_body=root_body)
+        base = env.unwrapped
+        name = root_body if root_body is not None else base.biped_spec.root_body
+        body = mujoco.mj_name2id(base.model, mujoco.mjtObj.mjOBJ_BODY, name)
+        joint = base.model.body_jntadr[body] if body >= 0 else -1
+        if joint < 0 or base.model.jnt_type[joint] != mujoco.mjtJoint.mjJNT_FREE:
+            raise ValueError(f"root_body {name!r} is not a body with a free joint")
+        self._dof = int(base.model.jnt_dofadr[joint])
+        self._speed = speed
+        self._every = max(1, round(interval / base.dt))
+        self._steps = 0
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._reseed(seed)
+        self._steps = 0
+        return self.env.reset(seed=seed, options=options)
+
+    def step(self, action):
+        result = self.env.step(action)
+        self._steps += 1
+        if self._steps % self._every == 0:
+            angle = self._rng.uniform(0, 2 * math.pi)
+            qvel = self.env.unwrapped.data.qvel
+            qvel[self._dof] += self._speed * math.cos(angle)
+            qvel[self._dof + 1] += self._speed * math.sin(angle)
+        return result
+
+
+class _ModelScale(_SeededWrapper):
+    """Scales a model field from its nominal value at every reset."""
+
+    def __init__(self, env: gym.Env, scale: Scale, name: str):
+        _check_scale(name, scale)
+        super().__init__(env, scale=scale)
+        self._scale = scale
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._reseed(seed)
+        self._apply()
+        return self.env.reset(seed=seed, options=options)
+
+    def _apply(self) -> None:
+        raise NotImplementedError
+
+
+class FrictionScale(_ModelScale):
+    """Scale the sliding friction of every geom (floor and feet alike).
+
+    MuJoCo combines two geoms' frictions with their maximum, so scaling all geoms scales the
+    friction of every contact by the same factor.
+
+    Args:
+        env: A MuJoCo environment.
+        scale: Friction factor, or a ``(low, high)`` range sampled at each reset.
+
+    Example:
+        >>> import gymnasium as gym
+        >>> import bh_dyn_env
+        >>> from bh_dyn_env.perturbations import FrictionScale
+        >>> env = FrictionScale(gym.make("bh-dyn-v0"), scale=(0.5, 1.5))
+        >>> obs, info = env.reset(seed=0)
+    """
+
+    def __init__(self, env: gym.Env, scale: Scale = (0.5, 1.5)):
+        super().__init__(env, scale, "scale")
+        self._nominal = env.unwrapped.model.geom_friction[:, 0].copy()
+
+    def _apply(self) -> None:
+        self.env.unwrapped.model.geom_friction[:, 0] = self._nominal * self._sample(self._scale)
+
+
+class MassScale(_ModelScale):
+    """Scale the mass and inertia of every link; a range is sampled per link at each reset.
+
+    Args:
+        env: A MuJoCo environment.
+        scale: Mass factor for all links, or a ``(low, high)`` range sampled per link.
+
+    Example:
+        >>> import gymnasium as gym
+        >>> import bh_dyn_env
+        >>> from bh_dyn_env.perturbations import MassScale
+        >>> env = MassScale(gym.make("bh-dyn-v0"), scale=1.2)
+        >>> obs, info = env.reset(seed=0)
+    """
+
+    def __init__(self, env: gym.Env, scale: Scale = (0.8, 1.2)):
+        super().__init__(env, scale, "scale")
+        model = env.unwrapped.model
+        self._mass = model.body_mass.copy()
+        self._inertia = model.body_inertia.copy()
+
+    def _apply(self) -> None:
+        base = self.env.unwrapped
+        factors = self._sample(self._scale, size=len(self._mass))
+        base.model.body_mass[:] = self._mass * factors
+        base.model.body_inertia[:] = self._inertia * factors[:, None]
+        # Subtree masses and other derived constants; reset overwrites the state it uses.
+        mujoco.mj_setConst(base.model, base.data)
+
+
+class ObservationNoise(_SeededWrapper, gym.ObservationWrapper):
+    """Additive Gaussian noise on every observation entry.
+
+    Args:
+        env: An environment with a ``Box`` observation space.
+        sigma: Standard deviation, one number or one per observation entry.
+
+    Example:
+        >>> import gymnasium as gym
+        >>> import bh_dyn_env
+        >>> from bh_dyn_env.perturbations import ObservationNoise
+        >>> env = ObservationNoise(gym.make("bh-dyn-v0"), sigma=0.01)
+        >>> obs, info = env.reset(seed=0)
+    """
+
+    def __init__(self, env: gym.Env, sigma: float | np.ndarray = 0.01):
+        sigma_array = np.broadcast_to(np.asarray(sigma, dtype=np.float64), env.observation_space.shape)
+        if not (np.isfinite(sigma_array).all() and (sigma_array >= 0).all()):
+            raise ValueError(f"sigma must be non-negative and finite, got {sigma!r}")
+        _SeededWrapper.__init__(self, env, sigma=sigma)
+        self._sigma = sigma_array
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._reseed(seed)
+        obs, info = self.env.reset(seed=seed, options=options)
+        return self.observation(obs), info
+
+    def observation(self, observation: np.ndarray) -> np.ndarray:
+        noisy = observation + self._rng.normal(0.0, 1.0, observation.shape) * self._sigma
+        return noisy.astype(observation.dtype, copy=False)
+
+
+class RoughTerrain(_SeededWrapper):
+    """Uneven ground: random smooth bumps on the height field of ``scene_rough.xml``.
+
+    The environment must be made with ``xml_file="scene_rough.xml"`` (or a model with a
+    height field named ``terrain`` whose geom sits at z = 0). Bumps rise from z = 0 to at most
+    ``height``; the ground within ``flat_radius`` of the start stays level, so the robot
+    starts standing.
+
+    Args:
+        env: A MuJoCo environment built on a model with the ``terrain`` height field.
+        height: Highest bump (m), at most the height field's elevation.
+        wavelength: Typical distance between bumps (m).
+        flat_radius: Radius of the level patch around the origin (m).
+
+    Example:
+        >>> import gymnasium as gym
+        >>> import bh_dyn_env
+        >>> from bh_dyn_env.perturbations import RoughTerrain
+        >>> env = RoughTerrain(gym.make("bh-dyn-v0", xml_file="scene_rough.xml"), height=0.03)
+        >>> obs, info = env.reset(seed=0)
+    """
+
+    def __init__(self, env: gym.Env, height: float = 0.03, wavelength: float = 0.4, flat_radius: float = 0.8):
+        model = env.unwrapped.model
+        hfield = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, "terrain")
+        if hfield < 0:
+            raise ValueError(
+                "RoughTerrain needs a height field named 'terrain': make the env with xml_file='scene_rough.xml'"
+            )
+        elevation = float(model.hfield_size[hfield, 2])
+        if not (math.isfinite(height) and 0 <= height <= elevation):
+            raise ValueError(f"height must be in [0, {elevation}] (the height field's elevation), got {height!r}")
+        if not (math.isfinite(wavelength) and wavelength > 0):
+            raise ValueError(f"wavelength must be a positive number, got {wavelength!r}")
+        if not (math.isfinite(flat_radius) and flat_radius >= 0):
+            raise ValueError(f"flat_radius must be a non-negative number, got {flat_radius!r}")
+        super().__init__(env, height=height, wavelength=wavelength, flat_radius=flat_radius)
+        self._hfield = hfield
+        self._height = height
+        self._wavelength = wavelength
+        self._flat_radius = flat_radius
+        self._elevation = elevation
+        self._grid = self._cell_centres(model)
+
+    def _cell_centres(self, model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+        """World x (columns) and y (rows) of the height field's samples."""
+        is_terrain = (model.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD) & (model.geom_dataid == self._hfield)
+        geom = int(np.flatnonzero(is_terrain)[0])
+        rx, ry = model.hfield_size[self._hfield, :2]
+        cx, cy = model.geom_pos[geom, :2]
+        nrow, ncol = model.hfield_nrow[self._hfield], model.hfield_ncol[self._hfield]
+        return cx + np.linspace(-rx, rx, ncol), cy + np.linspace(-ry, ry, nrow)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._reseed(seed)
+        self._regenerate()
+        return self.env.reset(seed=seed, options=options)
+
+    def _regenerate(self) -> None:
+        """Bilinearly interpolated random heights on a coarse grid, level near the start."""
+        x, y = self._grid
+        coarse_x = np.arange(x[0], x[-1] + self._wavelength, self._wavelength)
+        coarse_y = np.arange(y[0], y[-1] + self._wavelength, self._wavelength)
+        coarse = self._rng.uniform(0.0, 1.0, (len(coarse_y), len(coarse_x)))
+        rows = np.array([np.interp(x, coarse_x, row) for row in coarse])
+        heights = np.array([np.interp(y, coarse_y, col) for col in rows.T]).T * self._height
+        distance = np.hypot(*np.meshgrid(x, y))
+        heights *= np.clip((distance - self._flat_radius) / self._wavelength, 0.0, 1.0)
+        # Stored heights are fractions of the elevation; rows run along y, columns along x.
+        model = self.env.unwrapped.model
+        start, size = model.hfield_adr[self._hfield], len(x) * len(y)
+        model.hfield_data[start : start + size] = (heights / self._elevation).ravel()
+        self._upload()
+
+    def _upload(self) -> None:
+        """Refresh the height field in an open rendering context, if any."""
+        renderer = getattr(self.env.unwrapped, "mujoco_renderer", None)
+        for viewer in getattr(renderer, "_viewers", {}).values():
+            mujoco.mjr_uploadHField(self.env.unwrapped.model, viewer.con, self._hfield)

@@ -1,0 +1,226 @@
+"""Perturbation wrappers and the robustness evaluation."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+from bh_dyn_env.evaluation import (
+    BASELINES,
+    Baseline,
+    Condition,
+    as_policy,
+    default_conditions,
+    evaluate,
+    hold_policy,
+)
+from bh_dyn_env.perturbations import FrictionScale, MassScale, ObservationNoise, Push, RoughTerrain
+
+
+def trajectory(env: gym.Env, seed: int, steps: int = 40) -> np.ndarray:
+    """Stacked observations of a seeded PD-hold rollout."""
+    obs, _ = env.reset(seed=seed)
+    act = hold_policy(env)
+    out = [obs]
+    for _ in range(steps):
+        obs, *_ = env.step(act(obs))
+        out.append(obs)
+    return np.array(out)
+
+
+WRAPPERS = {
+    "push": lambda env: Push(env, speed=0.5, interval=0.1),
+    "friction": lambda env: FrictionScale(env, scale=(0.4, 1.6)),
+    "mass": lambda env: MassScale(env, scale=(0.7, 1.3)),
+    "obs_noise": lambda env: ObservationNoise(env, sigma=0.05),
+    "rough": lambda env: RoughTerrain(env, height=0.05, flat_radius=0.0),
+}
+
+
+def make(name: str) -> gym.Env:
+    kwargs = {"xml_file": "scene_rough.xml"} if name == "rough" else {}
+    return WRAPPERS[name](gym.make("bh-dyn-v0", **kwargs))
+
+
+@pytest.mark.parametrize("name", WRAPPERS)
+def test_perturbation_reproducible_under_seed(name):
+    """The same reset seed reproduces a perturbed run exactly; another seed changes it."""
+    first, second, other = (trajectory(make(name), seed) for seed in (3, 3, 4))
+    np.testing.assert_array_equal(first, second)
+    assert not np.array_equal(first, other)
+
+
+@pytest.mark.parametrize("name", WRAPPERS)
+def test_perturbation_changes_the_run(name):
+    """Each perturbation makes the run differ from the nominal one with the same seed."""
+    kwargs = {"xml_file": "scene_rough.xml"} if name == "rough" else {}
+    nominal = trajectory(gym.make("bh-dyn-v0", **kwargs), seed=3)
+    assert not np.allclose(trajectory(make(name), seed=3), nominal)
+
+
+def test_push_kicks_root_velocity_by_speed():
+    """At the first interval the root's horizontal velocity differs from an unpushed twin by `speed`."""
+    pushed = Push(gym.make("bh-dyn-v0"), speed=0.7, interval=0.05)  # every 5 steps
+    twin = gym.make("bh-dyn-v0")
+    pushed.reset(seed=0)
+    twin.reset(seed=0)
+    zero = np.zeros(14, dtype=np.float32)
+    for step in range(1, 6):
+        pushed.step(zero)
+        twin.step(zero)
+        kick = pushed.unwrapped.data.qvel - twin.unwrapped.data.qvel
+        if step < 5:
+            np.testing.assert_array_equal(kick, 0.0)
+    assert np.linalg.norm(kick[:2]) == pytest.approx(0.7)
+    np.testing.assert_array_equal(kick[2:], 0.0)
+
+
+def test_friction_and_mass_scale_model_fields():
+    """Fixed scales multiply the nominal fields; ranges sample within them and restore each reset."""
+    env = FrictionScale(gym.make("bh-dyn-v0"), scale=0.5)
+    nominal = gym.make("bh-dyn-v0").unwrapped.model
+    env.reset(seed=0)
+    np.testing.assert_allclose(env.unwrapped.model.geom_friction[:, 0], 0.5 * nominal.geom_friction[:, 0])
+    env = MassScale(gym.make("bh-dyn-v0"), scale=(0.8, 1.2))
+    for seed in range(3):
+        env.reset(seed=seed)
+        ratio = env.unwrapped.model.body_mass[1:] / nominal.body_mass[1:]
+        assert ((ratio >= 0.8) & (ratio <= 1.2)).all() and ratio.std() > 0
+        total = env.unwrapped.model.body_subtreemass[1]
+        assert total == pytest.approx(env.unwrapped.model.body_mass[1:].sum())  # derived constants updated
+
+
+def test_observation_noise_statistics():
+    """Observation noise has the requested standard deviation."""
+    env = ObservationNoise(gym.make("bh-dyn-v0", terminate_when_unhealthy=False), sigma=0.1)
+    clean = gym.make("bh-dyn-v0", terminate_when_unhealthy=False)
+    noisy_obs, _ = env.reset(seed=0)
+    clean_obs, _ = clean.reset(seed=0)
+    deltas = [noisy_obs - clean_obs]
+    for _ in range(20):
+        noisy_obs, *_ = env.step(np.zeros(14, dtype=np.float32))
+        clean_obs, *_ = clean.step(np.zeros(14, dtype=np.float32))
+        deltas.append(noisy_obs - clean_obs)
+    assert np.std(deltas) == pytest.approx(0.1, rel=0.05)
+
+
+def test_rough_terrain_heights():
+    """Bumps stay within [0, height], the start patch is level, and the ground really rises."""
+    env = RoughTerrain(gym.make("bh-dyn-v0", xml_file="scene_rough.xml"), height=0.04)
+    env.reset(seed=0)
+    model, data = env.unwrapped.model, env.unwrapped.data
+    heights = model.hfield_data * model.hfield_size[0, 2]
+    assert heights.min() >= 0 and heights.max() <= 0.04 + 1e-9 and heights.max() > 0.03
+    hit = np.zeros(1, np.int32)
+
+    def ground(x, y):
+        return 1.0 - mujoco.mj_ray(model, data, np.array([x, y, 1.0]), np.array([0, 0, -1.0]), None, 1, -1, hit)
+
+    assert ground(0.6, 0.2) == pytest.approx(0.0, abs=1e-6)  # beside the robot, inside the level patch
+    assert max(ground(x, y) for x in np.linspace(-1, 1, 9) for y in np.linspace(2, 6, 9)) > 0.01
+
+
+@pytest.mark.parametrize(
+    "factory, message",
+    [
+        (lambda: Push(gym.make("bh-dyn-v0"), speed=-1.0), "speed"),
+        (lambda: Push(gym.make("bh-dyn-v0"), interval=0.0), "interval"),
+        (lambda: Push(gym.make("bh-dyn-v0"), root_body="right_foot"), "root_body"),
+        (lambda: FrictionScale(gym.make("bh-dyn-v0"), scale=(1.5, 0.5)), "scale"),
+        (lambda: MassScale(gym.make("bh-dyn-v0"), scale=0.0), "scale"),
+        (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma=-0.1), "sigma"),
+        (lambda: RoughTerrain(gym.make("bh-dyn-v0")), "scene_rough.xml"),
+        (lambda: RoughTerrain(gym.make("bh-dyn-v0", xml_file="scene_rough.xml"), height=0.5), "height"),
+    ],
+)
+def test_perturbation_argument_errors(factory, message):
+    """Bad wrapper arguments raise a ValueError naming the argument."""
+    with pytest.raises(ValueError, match=message):
+        factory()
+
+
+def test_evaluate_reports_every_quantity(tmp_path):
+    """evaluate() measures each condition over the seeds; the report saves and plots."""
+    conditions = [c for c in default_conditions() if c.name in ("nominal", "push_0.6")]
+    report = evaluate(BASELINES["hold"], conditions=conditions, seeds=(0, 1), max_steps=150)
+    assert [c.name for c in report.conditions] == ["nominal", "push_0.6"]
+    nominal = report.conditions[0].summary()
+    assert nominal["survival_rate"] == 1.0 and nominal["episodes"] == 2
+    assert all(e.steps == 150 for e in report.conditions[0].episodes)
+    assert nominal["joint_error"] > 0 and nominal["com_error"] > 0 and nominal["energy"] > 0
+    saved = json.loads(report.save_json(tmp_path / "r.json").read_text())
+    assert saved["conditions"]["push_0.6"]["summary"]["episodes"] == 2
+    assert report.plot(tmp_path / "r.png").stat().st_size > 10_000
+    assert "push_0.6" in report.table()
+
+
+def test_zero_policy_falls_and_has_no_cost_of_transport():
+    """With zero torque the robot falls: survival 0, and no CoT without forward progress."""
+    report = evaluate(BASELINES["zero"], conditions=[Condition("nominal", "")], seeds=(0, 1), max_steps=300)
+    summary = report.conditions[0].summary()
+    assert summary["survival_rate"] == 0.0
+    for episode in report.conditions[0].episodes:
+        assert episode.steps < 100
+        if episode.distance <= 0.05:
+            assert episode.cost_of_transport is None
+
+
+def test_cost_of_transport_is_energy_over_weight_distance():
+    """CoT equals the episode's energy over weight times distance."""
+    report = evaluate(BASELINES["hold"], conditions=[default_conditions()[2]], seeds=(1,), max_steps=250)
+    episode = report.conditions[0].episodes[0]
+    weight = 33.1 * 9.81
+    if episode.distance > 0.05:
+        assert episode.cost_of_transport == pytest.approx(episode.energy / (weight * episode.distance))
+    else:
+        assert episode.cost_of_transport is None
+
+
+def test_policy_adapters():
+    """SB3 models, morl-baselines agents with weights and callables all become obs -> action."""
+    from morl_baselines.multi_policy.capql.capql import CAPQL
+    from stable_baselines3 import SAC
+
+    env = gym.make("bh-dyn-v0")
+    obs, _ = env.reset(seed=0)
+    sac = as_policy(SAC("MlpPolicy", env, seed=0, device="cpu"))
+    assert env.action_space.contains(sac(obs))
+    import mo_gymnasium as mo_gym
+
+    agent = CAPQL(mo_gym.make("mo-bh-dyn-v0"), log=False, seed=0, device="cpu")
+    capql = as_policy(agent, weights=[0.2, 0.3, 0.5])
+    assert capql(obs).shape == (14,)
+    assert as_policy(lambda o: np.zeros(14))(obs).shape == (14,)
+    with pytest.raises(ValueError, match="weights"):
+        as_policy(lambda o: o, weights=[1, 0, 0])
+
+
+def test_evaluate_argument_errors():
+    """Bad evaluate() arguments raise ValueErrors naming the problem."""
+    with pytest.raises(ValueError, match="seeds"):
+        evaluate(BASELINES["zero"], seeds=())
+    with pytest.raises(ValueError, match="max_steps"):
+        evaluate(BASELINES["zero"], max_steps=0)
+    with pytest.raises(ValueError, match="unique"):
+        evaluate(BASELINES["zero"], conditions=[Condition("a", ""), Condition("a", "")])
+    with pytest.raises(ValueError, match="not an environment of bh_dyn_env"):
+        evaluate(Baseline("zero", lambda env: lambda obs: np.zeros(17)), env_id="Humanoid-v5", seeds=(0,))
+
+
+def test_evaluation_command(tmp_path):
+    """`python -m bh_dyn_env.evaluation` writes the JSON and the plot and prints the table."""
+    out = tmp_path / "rob"
+    cmd = [sys.executable, "-m", "bh_dyn_env.evaluation", "--policy", "zero", "--seeds", "1", "--max-steps", "50"]
+    result = subprocess.run(
+        [*cmd, "--conditions", "nominal", "mass_1.2", "--out", str(out)], capture_output=True, text=True, check=True
+    )
+    assert "mass_1.2" in result.stdout
+    data = json.loads((out / "robustness.json").read_text())
+    assert set(data["conditions"]) == {"nominal", "mass_1.2"}
+    assert (out / "robustness.png").is_file()
