@@ -248,8 +248,9 @@ def test_healthy_reward_only_while_healthy():
     assert not 0.8 < env.unwrapped.data.qpos[2] < 1.5
 
 
-def test_physics_divergence_ends_the_episode():
+def test_physics_divergence_ends_the_episode(tmp_path, monkeypatch):
     """MuJoCo resets a diverged simulation to qpos0; the env counts that unhealthy, not a fresh start."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT in the working folder
     env = gym.make("bh-dyn-v0", max_episode_steps=None)
     env.reset(seed=0)
     env.step(np.zeros(14, dtype=np.float32))

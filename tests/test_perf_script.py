@@ -43,3 +43,16 @@ def test_perf_script_prints_every_figure(tmp_path):
     for env_id in ("bh-dyn-v0", "mo-bh-dyn-v0", "Humanoid-v5"):
         assert figures["env"][env_id]["floor"]["median"] > 0
         assert figures["env"][env_id]["unwrapped / floor"]["median"] > 0
+
+
+def test_memory_script_reports_growth(tmp_path):
+    """benchmarks/memory_long_run.py samples RSS and Python allocations and reports their growth."""
+    out = tmp_path / "memory.json"
+    cmd = [sys.executable, str(ROOT / "benchmarks" / "memory_long_run.py"), "--steps", "6000", "--warmup", "1000"]
+    result = subprocess.run(
+        [*cmd, "--samples", "2", "--json-out", str(out)], capture_output=True, text=True, check=True
+    )
+    assert "RSS" in result.stdout and "Python allocations" in result.stdout
+    figures = json.loads(out.read_text())
+    assert figures["steps"] == 6000 and len(figures["readings"]) == 2
+    assert figures["readings"][-1]["rss_mb"] > 0
