@@ -27,8 +27,16 @@ class MOBHDynEnv(BHDynEnv, EzPickle):
     `bh-dyn-v0`'s scalar reward is therefore exactly the linear scalarization with unit
     weights:
 
-        env = mo_gym.make("mo-bh-dyn-v0")
-        LinearReward(env, weight=np.array([1.0, 1.0, 1.0]))
+    ```python
+    import mo_gymnasium as mo_gym
+    import numpy as np
+    from mo_gymnasium.wrappers import LinearReward
+
+    import bh_dyn_env  # noqa: F401
+
+    env = mo_gym.make("mo-bh-dyn-v0")
+    LinearReward(env, weight=np.array([1.0, 1.0, 1.0]))
+    ```
 
     and weights on the simplex scale the three objectives while always counting a third of
     survival and control. With `use_reference=False` the robustness objective is only that
