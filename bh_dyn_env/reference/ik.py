@@ -1,9 +1,14 @@
-"""Whole-body inverse kinematics on a MuJoCo model (damped Gauss-Newton, Levenberg-Marquardt).
+"""Whole-body inverse kinematics on a MuJoCo model: damped Gauss-Newton, positions first.
 
 The unknowns are the root translation and the leg joints; every other joint, and the root
-orientation, stay at their home values. The targets are the whole-body CoM and the pose of
-each foot frame (its position, and its home orientation), so the joint targets the reference
-produces are consistent with the simulated robot by construction.
+orientation, stay at their home values. The targets are, in order of priority, the positions
+of the whole-body CoM and of each foot frame, then the orientation of each foot frame (its
+home orientation). Each iteration takes the damped least-squares step (Levenberg-Marquardt
+damping) of the position task and, within that task's null space, the damped least-squares
+step of the orientation task. A 6-DOF leg reaches both, so the result is exact; a leg with
+fewer joints (a 4-DOF humanoid leg) reaches the positions exactly and the orientations as
+closely as the positions allow. The joint targets the reference produces are thus consistent
+with the simulated robot by construction.
 """
 
 from __future__ import annotations
@@ -14,6 +19,11 @@ import mujoco
 import numpy as np
 
 __all__ = ["BipedSpec", "IKError", "WholeBodyIK"]
+
+# Rows of the residual: CoM, right and left foot positions (the primary task), then the
+# right and left foot orientations.
+_POSITION_ROWS = 9
+_ROWS = 15
 
 
 @dataclass(frozen=True)
@@ -64,14 +74,25 @@ class _Frame:
             mujoco.mj_jacBody(model, data, jacp, jacr, self.id)
 
 
+def _damped_step(jacobian: np.ndarray, residual: np.ndarray, damping: float) -> tuple[np.ndarray, np.ndarray]:
+    """The damped least-squares step ``(J^T J + damping I)^-1 J^T r`` and a basis of J's row space.
+
+    The basis is orthonormal, one row per singular value above round-off.
+    """
+    u, s, vt = np.linalg.svd(jacobian, full_matrices=False)
+    step = vt.T @ (s / (s * s + damping) * (u.T @ residual))
+    rank = int(np.count_nonzero(s > s[0] * 1e-12)) if s.size and s[0] > 0 else 0
+    return step, vt[:rank]
+
+
 class WholeBodyIK:
     """Solve for root translation and leg joints that put the CoM and feet on targets.
 
     Args:
         model: The MuJoCo model; a private ``MjData`` is used, the model is not changed.
         spec: Names of the root body, feet and leg joints.
-        rotation_weight: Weight of foot orientation errors (rad) against position errors (m).
-        tolerance: Convergence threshold on the weighted residual norm.
+        damping: Levenberg-Marquardt damping of both tasks (added to ``J^T J``).
+        tolerance: Convergence threshold on the largest step component (m or rad).
         max_iterations: Iteration cap per solve.
     """
 
@@ -79,7 +100,7 @@ class WholeBodyIK:
         self,
         model: mujoco.MjModel,
         spec: BipedSpec,
-        rotation_weight: float = 0.3,
+        damping: float = 1e-6,
         tolerance: float = 1e-10,
         max_iterations: int = 100,
     ):
@@ -109,77 +130,100 @@ class WholeBodyIK:
         limited = model.jnt_limited[joints].astype(bool)
         self.lower = np.where(limited, model.jnt_range[joints, 0], -np.inf)
         self.upper = np.where(limited, model.jnt_range[joints, 1], np.inf)
-        self.rotation_weight = rotation_weight
+        self.damping = damping
         self.tolerance = tolerance
         self.max_iterations = max_iterations
         n = len(self.columns)
-        self._jac = np.zeros((15, n))
-        self._residual = np.zeros(15)
+        self._jac = np.zeros((_ROWS, n))
+        self._residual = np.zeros(_ROWS)
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
         self._quat = np.zeros(4)
         self._rotvec = np.zeros(3)
 
-    def frame_poses(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """CoM, foot positions ``(2, 3)`` and foot orientations ``(2, 4)`` of a posture."""
+    def _kinematics(self, qpos: np.ndarray) -> None:
         d = self.data
         d.qpos[:] = qpos
         mujoco.mj_kinematics(self.model, d)
         mujoco.mj_comPos(self.model, d)
+
+    def frame_poses(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """CoM, foot positions ``(2, 3)`` and foot orientations ``(2, 4)`` of a posture."""
+        self._kinematics(qpos)
         positions = np.empty((2, 3))
         quats = np.empty((2, 4))
         for i, frame in enumerate(self.feet):
-            pos, mat = frame.pose(d)
+            pos, mat = frame.pose(self.data)
             positions[i] = pos
             mujoco.mju_mat2Quat(quats[i], mat)
-        return d.subtree_com[self.root].copy(), positions, quats
+        return self.data.subtree_com[self.root].copy(), positions, quats
 
     def _linearize(self, com: np.ndarray, feet: np.ndarray, feet_quat: np.ndarray) -> None:
-        """Fill the weighted residual and Jacobian at the posture in ``self.data``."""
+        """Fill the residual and Jacobian at the posture in ``self.data``, positions first."""
         m, d, r, J = self.model, self.data, self._residual, self._jac
-        cols, w = self.columns, self.rotation_weight
+        cols = self.columns
         r[0:3] = com - d.subtree_com[self.root]
         mujoco.mj_jacSubtreeCom(m, d, self._jacp, self.root)
         J[0:3] = self._jacp[:, cols]
         for i, frame in enumerate(self.feet):
             pos, mat = frame.pose(d)
-            row = 3 + 6 * i
+            row, rot_row = 3 + 3 * i, _POSITION_ROWS + 3 * i
             r[row : row + 3] = feet[i] - pos
             mujoco.mju_mat2Quat(self._quat, mat)
             # Orientation error as a world-frame rotation vector taking the foot to its target.
             mujoco.mju_subQuat(self._rotvec, feet_quat[i], self._quat)
-            r[row + 3 : row + 6] = w * (mat.reshape(3, 3) @ self._rotvec)
+            r[rot_row : rot_row + 3] = mat.reshape(3, 3) @ self._rotvec
             frame.jacobian(m, d, self._jacp, self._jacr)
             J[row : row + 3] = self._jacp[:, cols]
-            J[row + 3 : row + 6] = w * self._jacr[:, cols]
+            J[rot_row : rot_row + 3] = self._jacr[:, cols]
+
+    def _step(self) -> np.ndarray:
+        """The position task's step plus the orientation task's step within its null space."""
+        J, r, p = self._jac, self._residual, _POSITION_ROWS
+        primary, row_space = _damped_step(J[:p], r[:p], self.damping)
+        # Orientation Jacobian restricted to motions that leave the positions unchanged: its
+        # damped step lies in that null space too. Normal equations, as it is rank-deficient
+        # where the legs cannot reach the orientations.
+        orientation = J[p:] - (J[p:] @ row_space.T) @ row_space
+        normal = orientation.T @ orientation
+        normal.flat[:: normal.shape[0] + 1] += self.damping
+        secondary = np.linalg.solve(normal, orientation.T @ (r[p:] - J[p:] @ primary))
+        # Project out the round-off that the near-singular solve amplifies along the row space.
+        secondary -= row_space.T @ (row_space @ secondary)
+        return primary + secondary
 
     def solve(
         self, qpos: np.ndarray, com: np.ndarray, feet: np.ndarray, feet_quat: np.ndarray
     ) -> tuple[np.ndarray, float]:
-        """Solve from the initial posture ``qpos``; returns the posture and the residual norm."""
-        m, d = self.model, self.data
+        """Solve from the initial posture ``qpos``.
+
+        Iterates until a step falls below ``tolerance`` (the orientation residual need not
+        vanish) or ``max_iterations`` is reached.
+
+        Returns:
+            The posture and the norm of its position residual (CoM and both feet, m).
+        """
         q = np.array(qpos, dtype=float)
-        damping = 1e-6
-        cost = np.inf
-        previous = q
         for _ in range(self.max_iterations):
-            d.qpos[:] = q
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_comPos(m, d)
+            self._kinematics(q)
             self._linearize(com, feet, feet_quat)
-            new_cost = float(self._residual @ self._residual)
-            if new_cost > cost:
-                # The last step overshot: undo it and damp harder (Levenberg-Marquardt).
-                q = previous
-                damping *= 10
-                continue
-            cost = new_cost
-            if cost < self.tolerance**2:
-                break
-            JT = self._jac.T
-            step = np.linalg.solve(JT @ self._jac + damping * np.eye(JT.shape[0]), JT @ self._residual)
-            damping = max(damping / 10, 1e-9)
-            previous = q.copy()
+            step = self._step()
+            joints = q[self.joint_qpos]
+            blocked = ((joints <= self.lower) & (step[3:] < 0)) | ((joints >= self.upper) & (step[3:] > 0))
+            if blocked.any():
+                # Hold the joints that would leave their range; the others take over their share.
+                self._jac[:, 3 + np.flatnonzero(blocked)] = 0.0
+                step = self._step()
             q[self.root_qpos : self.root_qpos + 3] += step[:3]
             q[self.joint_qpos] = np.clip(q[self.joint_qpos] + step[3:], self.lower, self.upper)
-        return q, float(np.sqrt(cost))
+            if np.abs(step).max() < self.tolerance:
+                break
+        return q, self._position_error(q, com, feet)
+
+    def _position_error(self, qpos: np.ndarray, com: np.ndarray, feet: np.ndarray) -> float:
+        """Norm of the CoM and foot position residual of a posture (m)."""
+        self._kinematics(qpos)
+        d = self.data
+        error = [com - d.subtree_com[self.root]]
+        error.extend(feet[i] - frame.pose(d)[0] for i, frame in enumerate(self.feet))
+        return float(np.linalg.norm(np.concatenate(error)))

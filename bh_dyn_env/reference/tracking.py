@@ -28,6 +28,15 @@ def as_slice(index: np.ndarray) -> slice | np.ndarray:
     return index
 
 
+def _foot_frames(
+    model: mujoco.MjModel, data: mujoco.MjData, names: tuple[str, ...]
+) -> tuple[np.ndarray, slice | np.ndarray]:
+    """The position array and indices of the foot frames: sites, or else bodies (as the IK accepts)."""
+    if all(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name) >= 0 for name in names):
+        return data.site_xpos, as_slice(name_ids(model, mujoco.mjtObj.mjOBJ_SITE, names))
+    return data.xpos, as_slice(name_ids(model, mujoco.mjtObj.mjOBJ_BODY, names))
+
+
 class ReferenceTracker:
     """The LIPM reference of a model, indexed by control step, and the errors against it.
 
@@ -37,10 +46,12 @@ class ReferenceTracker:
     Args:
         model: The biped's model; the reference is generated on it.
         data: The simulation whose state is measured.
-        spec: Root body, foot frames (sites) and IK joints of the biped.
+        spec: Root body, foot frames (sites, or bodies) and IK joints of the biped.
         joints: Joints whose angles are tracked (the actuated ones).
         gait: Gait parameters of the reference.
         dt: Control period (s); sample ``k`` is the target at ``k * dt`` after reset.
+        home: Posture the reference starts from; by default the spec's keyframe (see
+            :func:`~bh_dyn_env.reference.generate_reference`).
     """
 
     def __init__(
@@ -51,16 +62,17 @@ class ReferenceTracker:
         joints: tuple[str, ...],
         gait: GaitParameters,
         dt: float,
+        home: np.ndarray | None = None,
     ):
-        self.reference: ReferenceTrajectory = generate_reference(model, spec, gait, dt)
+        self.reference: ReferenceTrajectory = generate_reference(model, spec, gait, dt, home=home)
         self.data = data
         self.root = int(name_ids(model, mujoco.mjtObj.mjOBJ_BODY, (spec.root_body,))[0])
-        self.feet = as_slice(name_ids(model, mujoco.mjtObj.mjOBJ_SITE, spec.feet))
+        self._feet_xpos, self.feet = _foot_frames(model, data, spec.feet)
         self.joint_qpos = as_slice(model.jnt_qposadr[name_ids(model, mujoco.mjtObj.mjOBJ_JOINT, joints)])
         # Live views when the indices are contiguous (MjData's buffers never move).
         contiguous = isinstance(self.feet, slice) and isinstance(self.joint_qpos, slice)
         self._views = (
-            (data.subtree_com[self.root], data.site_xpos[self.feet].ravel(), data.qpos[self.joint_qpos])
+            (data.subtree_com[self.root], self._feet_xpos[self.feet].ravel(), data.qpos[self.joint_qpos])
             if contiguous
             else None
         )
@@ -90,7 +102,7 @@ class ReferenceTracker:
         if self._views is not None:
             return np.concatenate(self._views)
         d = self.data
-        return np.concatenate((d.subtree_com[self.root], d.site_xpos[self.feet].ravel(), d.qpos[self.joint_qpos]))
+        return np.concatenate((d.subtree_com[self.root], self._feet_xpos[self.feet].ravel(), d.qpos[self.joint_qpos]))
 
     def errors(self, measured: np.ndarray, k: int) -> np.ndarray:
         """Squared distances ``[CoM, feet, joints]`` of a measurement from sample ``k``."""

@@ -24,7 +24,7 @@ from bh_dyn_env.reference.lipm import GaitParameters, plan_gait
 __all__ = ["ReferenceTrajectory", "generate_reference", "home_qpos", "model_fingerprint"]
 
 # Bump when the generated numbers change for the same model and parameters.
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 CACHE_DIR = Path(__file__).parent / "cache"
 # Soles within this distance (m) of their targets, and the CoM likewise.
 IK_TOLERANCE = 1e-6
@@ -123,11 +123,12 @@ def model_fingerprint(model: mujoco.MjModel) -> str:
     return digest.hexdigest()
 
 
-def _key(model: mujoco.MjModel, spec: BipedSpec, gait: GaitParameters, dt: float) -> str:
-    payload = json.dumps(
-        [FORMAT_VERSION, model_fingerprint(model), dataclasses.asdict(spec), dataclasses.asdict(gait), dt],
-        sort_keys=True,
-    )
+def _key(
+    model: mujoco.MjModel, spec: BipedSpec, gait: GaitParameters, dt: float, home: np.ndarray | None = None
+) -> str:
+    home = home_qpos(model, spec) if home is None else home
+    fields = [FORMAT_VERSION, model_fingerprint(model), dataclasses.asdict(spec), dataclasses.asdict(gait), dt]
+    payload = json.dumps([*fields, home.tolist()], sort_keys=True)
     return hashlib.sha256(payload.encode()).hexdigest()[:32]
 
 
@@ -137,6 +138,7 @@ def generate_reference(
     gait: GaitParameters | None = None,
     dt: float = 0.01,
     use_cache: bool = True,
+    home: np.ndarray | None = None,
 ) -> ReferenceTrajectory:
     """Generate the reference gait of ``model`` from its home posture.
 
@@ -147,20 +149,32 @@ def generate_reference(
         dt: Sampling period (s), normally the environment's control period.
         use_cache: Reuse a trajectory generated earlier in this process, or one shipped in
             the package's cache folder, when its fingerprint matches.
+        home: The posture the gait starts from, shape ``(nq,)``, standing on the floor; by
+            default the spec's keyframe (``qpos0`` without one). Needed for models without a
+            standing keyframe, such as Gymnasium's humanoid.
 
     Raises:
-        ValueError: For bad gait parameters or names, or an :class:`IKError` when the IK
-            cannot reach the planned targets within the joint limits.
+        ValueError: For bad gait parameters, names or home posture, or an :class:`IKError`
+            when the IK cannot reach the planned targets within the joint limits.
     """
     gait = GaitParameters() if gait is None else gait
     if not (np.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be a positive number, got {dt!r}")
-    key = _key(model, spec, gait, dt)
+    home = home_qpos(model, spec) if home is None else _checked_home(model, home)
+    key = _key(model, spec, gait, dt, home)
     if use_cache:
         cached = _cached(key)
         if cached is not None:
             return cached
-    return _remember(_solve(model, spec, gait, dt, key))
+    return _remember(_solve(model, spec, gait, dt, key, home))
+
+
+def _checked_home(model: mujoco.MjModel, home) -> np.ndarray:
+    """``home`` as a float posture of the model, or a ValueError naming it."""
+    home = np.array(home, dtype=float)
+    if home.shape != (model.nq,) or not np.isfinite(home).all():
+        raise ValueError(f"home must be a finite posture of shape ({model.nq},), got shape {home.shape}")
+    return home
 
 
 _memory: dict[str, ReferenceTrajectory] = {}
@@ -184,9 +198,9 @@ def _shipped() -> dict[str, Path]:
     return {path.stem: path for path in CACHE_DIR.glob("*.npz")}
 
 
-def _solve(model, spec: BipedSpec, gait: GaitParameters, dt: float, key: str) -> ReferenceTrajectory:
+def _solve(model, spec: BipedSpec, gait: GaitParameters, dt: float, key: str, home: np.ndarray) -> ReferenceTrajectory:
     ik = WholeBodyIK(model, spec)
-    q = home_qpos(model, spec)
+    q = home
     home_com, home_feet, home_quat = ik.frame_poses(q)
     plan = plan_gait(gait, dt, home_com, home_feet, np.asarray(spec.forward, dtype=float))
     n = len(plan.com)
@@ -195,7 +209,7 @@ def _solve(model, spec: BipedSpec, gait: GaitParameters, dt: float, key: str) ->
         q, residual = ik.solve(q, plan.com[k], plan.feet[k], home_quat)
         if residual > IK_TOLERANCE:
             raise IKError(
-                f"the IK cannot reach the planned CoM and feet at t={k * dt:.2f} s "
+                f"the IK cannot reach the planned CoM and feet at t={k * dt:.3f} s "
                 f"(residual {residual:.2e}) within the joint limits; reduce step_length, step_width "
                 f"or swing_height, or change com_height"
             )
