@@ -6,8 +6,21 @@ import math
 from dataclasses import dataclass
 
 import mujoco
+import numpy as np
 
 EFFICIENCY_FORMS = ("bounded", "paper")
+
+
+def objective_vector(info: dict) -> np.ndarray:
+    """The float32 vector reward [forward, robustness, efficiency] from the reward_* terms of info.
+
+    The survive reward and the control cost belong to no single objective; a third of their
+    sum is added to each, which makes the scalar env's reward the linear scalarization with
+    unit weights.
+    """
+    vector = np.array([info["reward_forward"], info["reward_robustness"], info["reward_efficiency"]], dtype=np.float32)
+    vector += np.float32((info["reward_survive"] + info["reward_ctrl"]) / 3)
+    return vector
 
 
 def mechanical_power(data: mujoco.MjData) -> float:

@@ -6,6 +6,7 @@ import pickle
 import subprocess
 import sys
 import warnings
+from dataclasses import dataclass
 
 import gymnasium as gym
 import mo_gymnasium as mo_gym
@@ -22,6 +23,27 @@ MO_IDS = [env_id for env_id in ENV_IDS if env_id.startswith("mo-")]
 REWARD_TERMS = ("reward_forward", "reward_survive", "reward_robustness", "reward_efficiency", "reward_ctrl")
 
 
+@dataclass(frozen=True)
+class EnvFacts:
+    """What a registered id must give, written down here so that the tests check it."""
+
+    episode_steps: int
+    observation_size: int
+    action_size: int
+    first_observed_body: int  # cinert, cvel and cfrc_ext rows are observed from this body on
+    first_observed_dof: int  # qfrc_actuator from this dof on
+
+
+BH = EnvFacts(episode_steps=3000, observation_size=455, action_size=14, first_observed_body=0, first_observed_dof=0)
+# Gymnasium's Humanoid-v5 limit, observation and actions.
+HUMANOID = EnvFacts(
+    episode_steps=1000, observation_size=348, action_size=17, first_observed_body=1, first_observed_dof=6
+)
+FACTS = {"bh-dyn-v0": BH, "mo-bh-dyn-v0": BH, "humanoid-lipm-v0": HUMANOID, "mo-humanoid-lipm-v0": HUMANOID}
+# Each multi-objective id and its single-objective twin.
+SCALAR_TWIN = {"mo-bh-dyn-v0": "bh-dyn-v0", "mo-humanoid-lipm-v0": "humanoid-lipm-v0"}
+
+
 def make(env_id: str, **kwargs) -> gym.Env:
     """gym.make, without Gymnasium's scalar-reward checker for multi-objective ids."""
     return mo_gym.make(env_id, **kwargs) if env_id in MO_IDS else gym.make(env_id, **kwargs)
@@ -33,7 +55,7 @@ def rollout(env: gym.Env, seed: int, steps: int, action_seed: int = 0):
     obs, info = env.reset(seed=seed)
     out = [(obs, None, False, info)]
     for _ in range(steps):
-        action = rng.uniform(-1, 1, env.action_space.shape).astype(np.float32)
+        action = rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32)
         obs, reward, terminated, truncated, info = env.step(action)
         out.append((obs, reward, terminated, info))
         if terminated or truncated:
@@ -41,10 +63,16 @@ def rollout(env: gym.Env, seed: int, steps: int, action_seed: int = 0):
     return out
 
 
+def test_every_id_has_facts():
+    """The tests know the facts of every registered id, and every MO id has its scalar twin."""
+    assert set(FACTS) == set(ENV_IDS)
+    assert set(SCALAR_TWIN) == set(MO_IDS) and set(SCALAR_TWIN.values()) <= set(ENV_IDS)
+
+
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_registered_with_time_limit(env_id):
-    """Each id is registered with the paper's 3000-step limit."""
-    assert gym.spec(env_id).max_episode_steps == 3000
+    """Each id is registered with its episode limit: the paper's 3000 steps, Humanoid-v5's 1000."""
+    assert gym.spec(env_id).max_episode_steps == FACTS[env_id].episode_steps
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -60,10 +88,13 @@ def test_gymnasium_env_checker(env_id):
 
 @pytest.mark.parametrize("env_id", [env_id for env_id in ENV_IDS if env_id not in MO_IDS])
 def test_sb3_env_checker(env_id):
-    """Stable-Baselines3's env checker passes without warnings."""
+    """Stable-Baselines3's env checker passes without warnings (but Humanoid-v5's unnormalized actions)."""
     env = make(env_id)
+    space = env.action_space
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        if not (np.all(space.low == -1) and np.all(space.high == 1)):
+            warnings.filterwarnings("ignore", message="We recommend you to use a symmetric and normalized Box")
         sb3_check_env(env.unwrapped, warn=True)
     env.close()
 
@@ -124,10 +155,11 @@ def test_reward_decomposition(env_id):
     env.close()
 
 
-def test_scalar_is_unit_scalarization_of_vector():
-    """bh-dyn-v0's reward equals LinearReward(mo-bh-dyn-v0, weight=[1, 1, 1])."""
-    scalar = rollout(gym.make("bh-dyn-v0"), seed=4, steps=60)
-    vector = rollout(LinearReward(mo_gym.make("mo-bh-dyn-v0"), weight=np.ones(3)), seed=4, steps=60)
+@pytest.mark.parametrize("mo_id", MO_IDS)
+def test_scalar_is_unit_scalarization_of_vector(mo_id):
+    """The scalar twin's reward equals LinearReward(MO env, weight=[1, 1, 1])."""
+    scalar = rollout(gym.make(SCALAR_TWIN[mo_id]), seed=4, steps=60)
+    vector = rollout(LinearReward(mo_gym.make(mo_id), weight=np.ones(3)), seed=4, steps=60)
     for (_, r_scalar, _, _), (_, r_vector, _, _) in zip(scalar[1:], vector[1:], strict=True):
         assert r_vector == pytest.approx(r_scalar, rel=1e-5, abs=1e-4)
 
@@ -139,9 +171,10 @@ def test_observation_structure(env_id):
     obs, _ = env.reset(seed=0)
     base = env.unwrapped
     structure = base.observation_structure
-    assert sum(v for k, v in structure.items() if k != "skipped_qpos") == obs.shape[0] == 455
-    d = base.data
-    fields = [d.qpos[2:], d.qvel, d.cinert.ravel(), d.cvel.ravel(), d.qfrc_actuator, d.cfrc_ext.ravel()]
+    facts = FACTS[env_id]
+    assert sum(v for k, v in structure.items() if k != "skipped_qpos") == obs.shape[0] == facts.observation_size
+    d, b, v = base.data, facts.first_observed_body, facts.first_observed_dof
+    fields = [d.qpos[2:], d.qvel, d.cinert[b:].ravel(), d.cvel[b:].ravel(), d.qfrc_actuator[v:], d.cfrc_ext[b:].ravel()]
     np.testing.assert_array_equal(obs, np.concatenate(fields))
     env.close()
 
@@ -169,44 +202,49 @@ def test_observation_keywords():
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
-@pytest.mark.parametrize(
-    "action, message",
-    [
-        (np.zeros(13, dtype=np.float32), "shape"),
-        (np.zeros((2, 14), dtype=np.float32), "shape"),
-        (np.full(14, np.nan, dtype=np.float32), "finite"),
-        (np.r_[np.zeros(13), np.inf].astype(np.float32), "finite"),
-    ],
-)
-def test_bad_action_raises(env_id, action, message):
+@pytest.mark.parametrize("case", ["one short", "batched", "nan", "inf"])
+def test_bad_action_raises(env_id, case):
     """Actions of the wrong shape or with NaN/inf raise a ValueError saying so."""
+    n = FACTS[env_id].action_size
+    action, message = {
+        "one short": (np.zeros(n - 1), "shape"),
+        "batched": (np.zeros((2, n)), "shape"),
+        "nan": (np.full(n, np.nan), "finite"),
+        "inf": (np.r_[np.zeros(n - 1), np.inf], "finite"),
+    }[case]
+    action = action.astype(np.float32)
     env = make(env_id)
     env.reset(seed=0)
     with pytest.raises(ValueError, match=message):
         env.unwrapped.step(action)
 
 
-def test_out_of_range_action_is_clipped():
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_out_of_range_action_is_clipped(env_id):
     """Out-of-range actions act, and are costed, as the clipped action."""
-    big = np.full(14, 5.0, dtype=np.float32)
-    env_a, env_b = gym.make("bh-dyn-v0"), gym.make("bh-dyn-v0")
+    env_a, env_b = make(env_id), make(env_id)
+    high = env_a.action_space.high
     env_a.reset(seed=0)
     env_b.reset(seed=0)
-    obs_a, _, _, _, info_a = env_a.step(big)
-    obs_b, _, _, _, info_b = env_b.step(np.ones(14, dtype=np.float32))
+    obs_a, _, _, _, info_a = env_a.step(5 * high)
+    obs_b, _, _, _, info_b = env_b.step(high)
     np.testing.assert_array_equal(obs_a, obs_b)
-    assert info_a["reward_ctrl"] == info_b["reward_ctrl"] == pytest.approx(-0.1 * 14)
-    assert np.all(np.abs(env_a.unwrapped.data.ctrl) <= 1.0)
+    assert info_a["reward_ctrl"] == info_b["reward_ctrl"] == pytest.approx(-0.1 * float(high @ high))
+    assert np.all(np.abs(env_a.unwrapped.data.ctrl) <= high)
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_finite_beyond_time_limit(env_id):
-    """Observations and rewards stay finite for random and extreme actions past 3000 steps."""
-    env = make(env_id, max_episode_steps=3500, terminate_when_unhealthy=False)
+    """Observations and rewards stay finite for random and extreme actions 500 steps past the limit."""
+    steps = FACTS[env_id].episode_steps + 500
+    env = make(env_id, max_episode_steps=steps, terminate_when_unhealthy=False)
+    high = env.action_space.high
+    assert np.array_equal(env.action_space.low, -high)  # symmetric: scaled draws span it
     env.reset(seed=5)
     rng = np.random.default_rng(5)
-    for step in range(3500):
-        action = rng.choice([-1.0, 1.0], 14) if step % 2 else rng.uniform(-1, 1, 14)
+    for step in range(steps):
+        n = len(high)
+        action = high * (rng.choice([-1.0, 1.0], n) if step % 2 else rng.uniform(-1, 1, n))
         obs, reward, terminated, truncated, info = env.step(action.astype(np.float32))
         assert np.isfinite(obs).all() and np.isfinite(reward).all(), f"non-finite at step {step}"
         assert all(np.isfinite(info[key]) for key in REWARD_TERMS)

@@ -13,7 +13,7 @@ from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.spaces import Box
 
 from bh_dyn_env import robot
-from bh_dyn_env.reference import GaitParameters
+from bh_dyn_env.reference import BipedSpec, GaitParameters
 from bh_dyn_env.reference.tracking import ReferenceTracker, name_ids
 from bh_dyn_env.rewards import EfficiencyReward, mechanical_power
 
@@ -202,6 +202,13 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
             "rgbd_tuple",
         ],
     }
+    # What a subclass on another biped changes: its names, gait, tracked joints, and the bodies
+    # and dofs whose cinert/cvel/cfrc_ext and qfrc_actuator rows are observed.
+    biped_spec: BipedSpec = robot.BIPED_SPEC
+    default_gait: GaitParameters = GaitParameters()
+    tracked_joints: tuple[str, ...] = robot.ACTUATED_JOINTS
+    _observed_bodies: slice = slice(None)
+    _observed_dofs: slice = slice(None)
 
     def __init__(
         self,
@@ -272,7 +279,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         self._efficiency_epsilon = efficiency_epsilon
         self._ctrl_cost_weight = ctrl_cost_weight
         self._use_reference = use_reference
-        self.gait = _as_gait(gait)
+        self.gait = _as_gait(gait, self.default_gait)
         self._terminate_when_unhealthy = terminate_when_unhealthy
         self._healthy_z_range = healthy_z_range
         self._min_z, self._max_z = healthy_z_range
@@ -300,11 +307,11 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         }
 
         model = self.model
-        self._root = int(name_ids(model, mujoco.mjtObj.mjOBJ_BODY, (robot.ROOT_BODY,))[0])
-        home = int(name_ids(model, mujoco.mjtObj.mjOBJ_KEY, (robot.HOME_KEYFRAME,))[0])
+        self._root = int(name_ids(model, mujoco.mjtObj.mjOBJ_BODY, (self.biped_spec.root_body,))[0])
+        home = int(name_ids(model, mujoco.mjtObj.mjOBJ_KEY, (self.biped_spec.keyframe,))[0])
         self.init_qpos = model.key_qpos[home].copy()
         self.init_qvel = model.key_qvel[home].copy()
-        self._forward = tuple(robot.FORWARD)
+        self._forward = tuple(self.biped_spec.forward)
         self._dt = self.dt
         # The reward weights in one tuple: a single attribute lookup per step.
         self._reward_weights = (
@@ -325,8 +332,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         self._ctrl_high = self.action_space.high.astype(np.float64)
 
         # The reference is generated on this model, so its targets are reachable by it.
-        self.biped_spec = robot.BIPED_SPEC
-        self._tracker = ReferenceTracker(model, self.data, self.biped_spec, robot.ACTUATED_JOINTS, self.gait, self._dt)
+        self._tracker = ReferenceTracker(model, self.data, self.biped_spec, self.tracked_joints, self.gait, self._dt)
         self.reference = self._tracker.reference
         self._step_index = 0
         self._com = [0.0, 0.0, 0.0]
@@ -336,10 +342,10 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
             "skipped_qpos": 2 * exclude_current_positions_from_observation,
             "qpos": model.nq - 2 * exclude_current_positions_from_observation,
             "qvel": model.nv,
-            "cinert": self.data.cinert.size * include_cinert_in_observation,
-            "cvel": self.data.cvel.size * include_cvel_in_observation,
-            "qfrc_actuator": model.nv * include_qfrc_actuator_in_observation,
-            "cfrc_ext": self.data.cfrc_ext.size * include_cfrc_ext_in_observation,
+            "cinert": self.data.cinert[self._observed_bodies].size * include_cinert_in_observation,
+            "cvel": self.data.cvel[self._observed_bodies].size * include_cvel_in_observation,
+            "qfrc_actuator": self.data.qfrc_actuator[self._observed_dofs].size * include_qfrc_actuator_in_observation,
+            "cfrc_ext": self.data.cfrc_ext[self._observed_bodies].size * include_cfrc_ext_in_observation,
             "gait_phase": 2 * include_gait_phase_in_observation,
         }
         obs_size = sum(v for k, v in self.observation_structure.items() if k != "skipped_qpos")
@@ -366,14 +372,15 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         """Views of the observed MjData fields; MjData's buffers never move, so they stay live."""
         d = self.data
         views = [d.qpos[2:] if self._exclude_current_positions_from_observation else d.qpos, d.qvel]
+        bodies, dofs = self._observed_bodies, self._observed_dofs
         if self._include_cinert_in_observation:
-            views.append(d.cinert.ravel())
+            views.append(d.cinert[bodies].ravel())
         if self._include_cvel_in_observation:
-            views.append(d.cvel.ravel())
+            views.append(d.cvel[bodies].ravel())
         if self._include_qfrc_actuator_in_observation:
-            views.append(d.qfrc_actuator)
+            views.append(d.qfrc_actuator[dofs])
         if self._include_cfrc_ext_in_observation:
-            views.append(d.cfrc_ext.ravel())
+            views.append(d.cfrc_ext[bodies].ravel())
         return views
 
     def _get_obs(self) -> np.ndarray:
@@ -489,15 +496,15 @@ def _check_arguments(arguments: dict) -> None:
         raise ValueError(f"healthy_z_range must be (low, high) with low < high, got {arguments['healthy_z_range']!r}")
 
 
-def _as_gait(gait: GaitParameters | dict | None) -> GaitParameters:
-    """The gait parameters from an instance, a dict of fields (as YAML configs give) or None."""
+def _as_gait(gait: GaitParameters | dict | None, default: GaitParameters) -> GaitParameters:
+    """The gait parameters from an instance, a dict of fields changing ``default`` (as YAML configs give) or None."""
     if gait is None:
-        return GaitParameters()
+        return default
     if isinstance(gait, GaitParameters):
         return gait
     if isinstance(gait, dict):
         unknown = set(gait) - set(GaitParameters.__dataclass_fields__)
         if unknown:
             raise ValueError(f"gait has no parameter {', '.join(sorted(unknown))}")
-        return GaitParameters(**gait)
+        return default.replace(**gait)
     raise ValueError(f"gait must be a GaitParameters, a dict of its fields or None, got {type(gait).__name__}")

@@ -7,6 +7,7 @@ from gymnasium.spaces import Box
 from gymnasium.utils import EzPickle
 
 from bh_dyn_env.envs.bh_dyn_v0 import BHDynEnv
+from bh_dyn_env.rewards import objective_vector
 
 
 class MOBHDynEnv(BHDynEnv, EzPickle):
@@ -57,9 +58,4 @@ class MOBHDynEnv(BHDynEnv, EzPickle):
 
     def step(self, action):
         observation, _, terminated, truncated, info = super().step(action)
-        shared = (info["reward_survive"] + info["reward_ctrl"]) / 3
-        vec_reward = np.array(
-            [info["reward_forward"], info["reward_robustness"], info["reward_efficiency"]], dtype=np.float32
-        )
-        vec_reward += np.float32(shared)
-        return observation, vec_reward, terminated, truncated, info
+        return observation, objective_vector(info), terminated, truncated, info

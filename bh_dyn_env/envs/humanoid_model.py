@@ -1,0 +1,122 @@
+"""Gymnasium's humanoid as a LIPM biped: names, sole sites, home posture and gait.
+
+Gymnasium's ``humanoid.xml`` has no sites on its spherical feet and no standing keyframe (it
+starts 0.1 m above the floor with straight legs, which the knee limits exclude).
+:func:`build_model` loads that XML unchanged from Gymnasium's assets and adds, through
+``mujoco.MjSpec``, a site at the bottom of each foot sphere and a ``home`` keyframe standing
+on the floor. Code looks ids up by these names, never by index.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium
+import mujoco
+import numpy as np
+
+from bh_dyn_env.reference import BipedSpec, GaitParameters
+
+ASSETS_DIR = Path(gymnasium.__file__).parent / "envs" / "mujoco" / "assets"
+XML_FILE = "humanoid.xml"
+
+ROOT_BODY = "torso"
+FOOT_BODIES = ("right_foot", "left_foot")
+FEET_SITES = ("right_sole", "left_sole")
+HOME_KEYFRAME = "home"
+FORWARD = (1.0, 0.0, 0.0)  # the humanoid faces +x
+LEG_JOINTS = tuple(f"{side}_{joint}" for side in ("right", "left") for joint in ("hip_x", "hip_z", "hip_y", "knee"))
+# Home: hips flexed and knees bent (rad) so that the CoM stands above the soles (2.5 mm
+# behind them), within the knee range (-160, -2) deg that excludes Gymnasium's straight-legged
+# qpos0; from straight legs the CoM could not move without lengthening them.
+HOME_JOINTS = {"right_hip_y": -0.2, "right_knee": -0.3, "left_hip_y": -0.2, "left_knee": -0.3}
+
+BIPED_SPEC = BipedSpec(
+    root_body=ROOT_BODY, feet=FEET_SITES, leg_joints=LEG_JOINTS, forward=FORWARD, keyframe=HOME_KEYFRAME
+)
+# The same names on Gymnasium's own model, which has neither sole sites nor a home keyframe:
+# the foot bodies stand in for the soles, and home_posture() gives the home.
+GYMNASIUM_SPEC = BipedSpec(root_body=ROOT_BODY, feet=FOOT_BODIES, leg_joints=LEG_JOINTS, forward=FORWARD, keyframe=None)
+# The gait the 4-DOF legs reach within their joint limits, sampled at the env's dt = 0.015 s
+# (every duration a whole number of samples): 0.6 s steps of 0.3 m, 0.5 m/s. The CoM walks
+# 5 cm below its home height. The hips' 5 deg adduction limit bounds the lateral sway: this
+# gait keeps 1.8 deg from it, longer supports or other step widths soon leave the legs' reach.
+GAIT = GaitParameters(
+    step_length=0.3,
+    step_width=0.18,
+    single_support=0.45,
+    double_support=0.15,
+    com_height=0.78,
+    swing_height=0.08,
+    launch_duration=0.9,
+)
+
+
+def resolve_xml(xml_file: str | Path) -> Path:
+    """An existing path as given, else a file of Gymnasium's MuJoCo assets (as Humanoid-v5 does)."""
+    path = Path(xml_file).expanduser()
+    if not path.is_file() and not path.is_absolute():
+        path = ASSETS_DIR / path
+    if not path.is_file():
+        raise ValueError(f"xml_file {str(xml_file)!r} does not exist")
+    return path
+
+
+def build_model(xml_file: str | Path = XML_FILE) -> mujoco.MjModel:
+    """Gymnasium's humanoid model with sole sites and a standing ``home`` keyframe.
+
+    Each sole site lies where its foot sphere touches the floor in the home posture.
+
+    Raises:
+        ValueError: If the file is not a MuJoCo model with the humanoid's feet and leg joints.
+    """
+    path = resolve_xml(xml_file)
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+        model = spec.compile()
+    except ValueError as error:
+        raise ValueError(f"xml_file {str(path)!r} is not a valid MuJoCo model: {error}") from error
+    home = home_posture(model)
+    data = mujoco.MjData(model)
+    data.qpos[:] = home
+    mujoco.mj_kinematics(model, data)
+    for body_name, site_name in zip(FOOT_BODIES, FEET_SITES, strict=True):
+        body = _element_id(model, mujoco.mjtObj.mjOBJ_BODY, body_name)
+        sphere = _foot_sphere(model, body)
+        up = data.xmat[body].reshape(3, 3)[2]  # the world's z axis in the foot's frame
+        spec.body(body_name).add_site(name=site_name, pos=model.geom_pos[sphere] - model.geom_size[sphere, 0] * up)
+    spec.add_key(name=HOME_KEYFRAME, qpos=home)
+    return spec.compile()
+
+
+def home_posture(model: mujoco.MjModel) -> np.ndarray:
+    """The standing home posture on a humanoid model: ``HOME_JOINTS``, foot spheres on the floor.
+
+    Also the ``home`` argument that starts a reference on Gymnasium's own ``Humanoid-v5``
+    model, whose keyframes are its straight-legged ``qpos0`` 0.1 m above the floor.
+    """
+    home = model.qpos0.copy()
+    for name, angle in HOME_JOINTS.items():
+        home[model.jnt_qposadr[_element_id(model, mujoco.mjtObj.mjOBJ_JOINT, name)]] = angle
+    data = mujoco.MjData(model)
+    data.qpos[:] = home
+    mujoco.mj_kinematics(model, data)
+    spheres = [_foot_sphere(model, _element_id(model, mujoco.mjtObj.mjOBJ_BODY, name)) for name in FOOT_BODIES]
+    home[2] -= min(data.geom_xpos[sphere, 2] - model.geom_size[sphere, 0] for sphere in spheres)
+    return home
+
+
+def _element_id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
+    element = mujoco.mj_name2id(model, kind, name)
+    if element < 0:
+        raise ValueError(f"the humanoid model has no {kind.name.removeprefix('mjOBJ_').lower()} named {name!r}")
+    return element
+
+
+def _foot_sphere(model: mujoco.MjModel, body: int) -> int:
+    """The one sphere geom of a foot body."""
+    geoms = range(model.body_geomadr[body], model.body_geomadr[body] + model.body_geomnum[body])
+    spheres = [g for g in geoms if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE]
+    if len(spheres) != 1:
+        raise ValueError(f"foot body {model.body(body).name!r} must have exactly one sphere geom, has {len(spheres)}")
+    return spheres[0]
