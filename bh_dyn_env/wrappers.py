@@ -1,0 +1,219 @@
+"""Wrappers for any Gymnasium (or MO-Gymnasium) environment: actuator noise and the LIPM prior."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.spaces import Box
+from numpy.typing import ArrayLike
+
+from bh_dyn_env.reference import BipedSpec, GaitParameters
+from bh_dyn_env.reference.tracking import ReferenceTracker
+
+__all__ = ["ActionNoise", "LIPMTrackingReward"]
+
+# The noise generator draws from this child of the reset seed's SeedSequence, a stream apart
+# from the environment's own np_random (seeded by the same seed).
+_NOISE_STREAM = 0x4E4F495345  # "NOISE"
+
+
+class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """Adds Gaussian actuator noise to every action before the environment applies it.
+
+    Each action dimension ``i`` receives noise of standard deviation
+    ``sigma * (high[i] - low[i]) / 2``, a fraction of its half-range, and the noisy action is
+    clipped to the action space, so the environment only ever sees valid actions. The noise
+    comes from a generator of the wrapper's own, seeded by ``reset(seed=...)`` and continued
+    over later resets without a seed, as Gymnasium's ``np_random`` is: seeded runs reproduce,
+    and the environment's own random numbers are those it draws without the wrapper. Rewards
+    pass through unchanged, so the wrapper serves scalar and multi-objective environments
+    alike (``reward_space`` stays on the unwrapped environment).
+
+    Example:
+        >>> import gymnasium as gym
+        >>> import numpy as np
+        >>> from bh_dyn_env.wrappers import ActionNoise
+        >>> env = ActionNoise(gym.make("Humanoid-v5"), sigma=0.1)
+        >>> _ = env.reset(seed=42)
+        >>> _ = env.step(np.zeros(17, dtype=np.float32))
+        >>> applied = env.unwrapped.data.ctrl  # the noisy action, within [-0.4, 0.4]
+        >>> bool(np.all(np.abs(applied) <= 0.4)) and bool(np.any(applied != 0))
+        True
+
+    Args:
+        env: The environment, with a bounded ``Box`` action space.
+        sigma: Standard deviation as a fraction of each dimension's half-range: a number, or
+            one per action dimension. 0 passes actions through (clipped).
+
+    Raises:
+        ValueError: If ``env``'s action space is not a bounded ``Box``, or ``sigma`` is not
+            finite and non-negative or does not match the action shape.
+    """
+
+    def __init__(self, env: gym.Env, sigma: float | ArrayLike = 0.1):
+        gym.utils.RecordConstructorArgs.__init__(self, sigma=sigma)
+        gym.Wrapper.__init__(self, env)
+        space = env.action_space
+        if not (isinstance(space, Box) and space.is_bounded()):
+            raise ValueError(f"env must have a bounded Box action space, got {space}")
+        self.sigma = _fraction(sigma, space.shape)
+        self._low = space.low.astype(np.float64)
+        self._high = space.high.astype(np.float64)
+        self._scale = self.sigma * (self._high - self._low) / 2
+        self._dtype = space.dtype
+        self._noise_rng = np.random.default_rng()
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Reset the environment; a ``seed`` also reseeds the noise generator."""
+        result = self.env.reset(seed=seed, options=options)
+        if seed is not None:
+            self._noise_rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(_NOISE_STREAM,)))
+        return result
+
+    def step(self, action):
+        """Step the environment with the action plus noise, clipped to the action space."""
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != self._scale.shape:
+            raise ValueError(f"action must have shape {self._scale.shape}, got {action.shape}")
+        noisy = action + self._scale * self._noise_rng.standard_normal(self._scale.shape)
+        np.clip(noisy, self._low, self._high, out=noisy)
+        return self.env.step(noisy.astype(self._dtype))
+
+
+def _fraction(sigma: float | ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
+    """``sigma`` as an array of the action shape, validated."""
+    try:
+        value = np.broadcast_to(np.asarray(sigma, dtype=np.float64), shape)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"sigma must be a number or an array of shape {shape}, got {sigma!r}") from error
+    if not (np.isfinite(value).all() and (value >= 0).all()):
+        raise ValueError(f"sigma must be finite and non-negative, got {sigma!r}")
+    return value.copy()
+
+
+class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    r"""Adds the robustness term of ``bh-dyn-v0``, tracking a LIPM reference gait, to a MuJoCo biped.
+
+    On construction the wrapper plans the LIPM gait and solves it with inverse kinematics on
+    the wrapped environment's own model (:func:`bh_dyn_env.reference.generate_reference`,
+    sampled at the environment's ``dt``), so the targets are consistent with the simulated
+    robot. Every step it measures the whole-body CoM $c$, the two foot frames $p$ and the
+    spec's leg joints $q$, and adds
+
+    $$R_r = -\frac{K_r}{2}\left(w_c \lVert c - c^*\rVert^2 + w_f \sum_{feet}
+    \lVert p - p^*\rVert^2 + w_j \lVert q - q^*\rVert^2\right)$$
+
+    against the reference sample of the step count since reset (which extends periodically,
+    so it never runs out). ``info`` gains ``reward_robustness``, ``tracking_error`` (the three
+    squared distances) and the targets ``reference_com``, ``reference_feet`` and
+    ``reference_joints``; ``reset`` puts the first targets in its ``info``.
+
+    The reference starts from the home posture, which should stand on the floor where the
+    environment's episodes start. Gymnasium's Humanoid-v5 starts from its straight-legged
+    ``qpos0`` 0.1 m above the floor, from which no gait can start (straight legs cannot
+    lengthen); pass the standing ``home`` of
+    :func:`bh_dyn_env.envs.humanoid_model.home_posture` as below (the humanoid drops onto its
+    feet in the first 0.15 s), or use ``humanoid-lipm-v0``, whose episodes start there.
+
+    Example:
+        >>> import gymnasium as gym
+        >>> from bh_dyn_env.envs import humanoid_model
+        >>> from bh_dyn_env.wrappers import LIPMTrackingReward
+        >>> base = gym.make("Humanoid-v5")
+        >>> home = humanoid_model.home_posture(base.unwrapped.model)
+        >>> env = LIPMTrackingReward(base, humanoid_model.GYMNASIUM_SPEC, humanoid_model.GAIT, home=home)
+        >>> _ = env.reset(seed=0)
+        >>> _, reward, _, _, info = env.step(env.action_space.sample())
+        >>> sorted(key for key in info if key.startswith("reward_"))
+        ['reward_contact', 'reward_ctrl', 'reward_forward', 'reward_robustness', 'reward_survive']
+
+    Args:
+        env: A single-objective MuJoCo environment (``env.unwrapped`` has ``model``, ``data``
+            and ``dt``).
+        spec: The biped's root body, right and left foot frames (sites or bodies), leg joints
+            (both moved by the IK and tracked) and walking direction.
+        gait: Gait parameters; every duration must be a whole multiple of the env's ``dt``.
+            The paper's by default, which suit a 0.01 s control period.
+        home: The posture the reference starts from; by default ``spec.keyframe`` (``qpos0``
+            without one).
+        robustness_reward_weight: $K_r$.
+        com_tracking_weight: $w_c$.
+        feet_tracking_weight: $w_f$.
+        joint_tracking_weight: $w_j$.
+
+    Raises:
+        ValueError: If ``env`` is not a single-objective MuJoCo environment, a weight is not
+            finite, a name of ``spec`` is not in the model, or the gait is not reachable
+            (:class:`bh_dyn_env.reference.IKError`).
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        spec: BipedSpec,
+        gait: GaitParameters | None = None,
+        home: ArrayLike | None = None,
+        robustness_reward_weight: float = 20.0,
+        com_tracking_weight: float = 0.02,
+        feet_tracking_weight: float = 0.02,
+        joint_tracking_weight: float = 0.1,
+    ):
+        gym.utils.RecordConstructorArgs.__init__(
+            self,
+            spec=spec,
+            gait=gait,
+            home=home,
+            robustness_reward_weight=robustness_reward_weight,
+            com_tracking_weight=com_tracking_weight,
+            feet_tracking_weight=feet_tracking_weight,
+            joint_tracking_weight=joint_tracking_weight,
+        )
+        gym.Wrapper.__init__(self, env)
+        base = env.unwrapped
+        if not all(hasattr(base, name) for name in ("model", "data", "dt")):
+            raise ValueError(f"env must be a MuJoCo environment (with model, data and dt), got {base!r}")
+        if hasattr(base, "reward_space"):
+            raise ValueError("env must be single-objective; its unwrapped env declares a reward_space")
+        weights = {
+            "robustness_reward_weight": robustness_reward_weight,
+            "com_tracking_weight": com_tracking_weight,
+            "feet_tracking_weight": feet_tracking_weight,
+            "joint_tracking_weight": joint_tracking_weight,
+        }
+        for name, value in weights.items():
+            if not (isinstance(value, (int, float, np.number)) and math.isfinite(value)):
+                raise ValueError(f"{name} must be a finite number, got {value!r}")
+        self._tracker = ReferenceTracker(
+            base.model, base.data, spec, spec.leg_joints, GaitParameters() if gait is None else gait, base.dt, home=home
+        )
+        self.reference = self._tracker.reference
+        # -K_r / 2 times the inner weights, applied to [CoM, feet, joints] errors in one product.
+        self._error_weights = (
+            -0.5
+            * robustness_reward_weight
+            * np.array([com_tracking_weight, feet_tracking_weight, joint_tracking_weight])
+        )
+        self._step_index = 0
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Reset the environment and the reference clock; ``info`` gains the first targets."""
+        observation, info = self.env.reset(seed=seed, options=options)
+        self._step_index = 0
+        return observation, {**info, **self._tracker.targets(0)}
+
+    def step(self, action):
+        """Step the environment and add the robustness term of the new reference sample."""
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        self._step_index += 1
+        self._tracker.ensure(self._step_index)
+        tracking_error = self._tracker.errors(self._tracker.measure(), self._step_index)
+        robustness = float(tracking_error.dot(self._error_weights))
+        info = {
+            **info,
+            "reward_robustness": robustness,
+            "tracking_error": tracking_error,
+            **self._tracker.targets(self._step_index),
+        }
+        return observation, reward + robustness, terminated, truncated, info
