@@ -1,6 +1,6 @@
 """Sphinx configuration of the bh-dyn-env docs.
 
-Build: ``MUJOCO_GL=egl sphinx-build -W --keep-going -b html docs docs/_build/html``.
+Build: ``MUJOCO_GL=egl sphinx-build -W -b html docs docs/_build/html``.
 Env pages, robot images and API pages are generated at build time by ``_ext/bh_docs.py``.
 """
 
@@ -30,7 +30,7 @@ extensions = [
 ]
 
 source_suffix = {".md": "markdown"}
-exclude_patterns = ["_build", "README.md"]
+exclude_patterns = ["_build"]
 root_doc = "index"
 
 myst_enable_extensions = ["dollarmath", "colon_fence", "deflist"]

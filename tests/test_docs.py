@@ -252,7 +252,18 @@ def docs_environment(monkeypatch, tmp_path):
     cwd = workdir(tmp_path)
     for name, value in _environment(cwd).items():
         monkeypatch.setenv(name, value)
-    return cwd
+    _reset_wandb()
+    yield cwd
+    _reset_wandb()
+
+
+def _reset_wandb() -> None:
+    """W&B reads its settings (the run folder among them) once per process: start afresh per page."""
+    if "wandb" in sys.modules:
+        wandb = sys.modules["wandb"]
+        if wandb.run is not None:
+            wandb.finish()
+        wandb.teardown()
 
 
 # --------------------------------------------------------------------------- the examples

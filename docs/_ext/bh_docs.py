@@ -248,7 +248,7 @@ def render_images(env_id: str, out_dir: Path, gif: bool = True, strip_frames: in
     base = env.unwrapped
     model, data = base.model, base.data
     files: dict[str, Path] = {}
-    forward = np.asarray(getattr(base, "_forward", (0.0, 1.0, 0.0)), dtype=float)
+    forward = np.asarray(getattr(getattr(base, "biped_spec", None), "forward", (0.0, 1.0, 0.0)), dtype=float)
     side_azimuth = float(np.degrees(np.arctan2(forward[1], forward[0]))) - 90.0  # looking at the robot's right
 
     def renderer(width: int, height: int) -> mujoco.Renderer:
