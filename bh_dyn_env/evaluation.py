@@ -77,9 +77,17 @@ def _action_noise(sigma: float) -> Callable[[gym.Env], gym.Env]:
     return wrap
 
 
-def default_conditions() -> tuple[Condition, ...]:
-    """The standard set: nominal, one or two strengths of each perturbation."""
-    return (
+# Environments built on the BH scene, for which the package ships the height-field scene.
+ROUGH_SCENE_ENVS = ("bh-dyn-v0", "mo-bh-dyn-v0")
+
+
+def default_conditions(env_id: str = "bh-dyn-v0") -> tuple[Condition, ...]:
+    """The standard set: nominal and one or two strengths of each perturbation.
+
+    Uneven ground needs a height-field scene; the package ships one for the BH biped only, so
+    other environments get every condition but that one.
+    """
+    conditions = (
         Condition("nominal", "no perturbation"),
         Condition("push_0.3", "0.3 m/s kick every 2 s", lambda env: Push(env, speed=0.3, interval=2.0)),
         Condition("push_0.6", "0.6 m/s kick every 2 s", lambda env: Push(env, speed=0.6, interval=2.0)),
@@ -87,13 +95,13 @@ def default_conditions() -> tuple[Condition, ...]:
         Condition("mass_1.2", "link masses x 1.2", lambda env: MassScale(env, scale=1.2)),
         Condition("actuator_noise_0.1", "actuator noise, 10% of the torque range", _action_noise(0.1)),
         Condition("obs_noise_0.05", "observation noise, std 0.05", lambda env: ObservationNoise(env, sigma=0.05)),
-        Condition(
-            "rough_0.03",
-            "bumps up to 3 cm",
-            lambda env: RoughTerrain(env, height=0.03),
-            {"xml_file": "scene_rough.xml"},
-        ),
     )
+    if env_id not in ROUGH_SCENE_ENVS:
+        return conditions
+    rough = Condition(
+        "rough_0.03", "bumps up to 3 cm", lambda env: RoughTerrain(env, height=0.03), {"xml_file": "scene_rough.xml"}
+    )
+    return (*conditions, rough)
 
 
 def as_policy(policy: Any, weights: Sequence[float] | None = None) -> Policy:
@@ -347,14 +355,14 @@ def evaluate(
         policy: An SB3 model, a morl-baselines agent (with ``weights``), a callable obs ->
             action, or a :class:`Baseline` built for each condition's environment.
         env_id: A registered environment of this package (its info carries the measurements).
-        conditions: Perturbation conditions; :func:`default_conditions` by default.
+        conditions: Perturbation conditions; ``default_conditions(env_id)`` by default.
         seeds: One episode per seed and condition; the same seeds for every condition.
         max_steps: Episode length limit (steps); reaching it counts as survival.
         weights: Preference weights for a multi-objective agent.
         env_kwargs: Keyword arguments for every environment (e.g. ``use_reference=False``).
         policy_name: Name in the report; the policy's class name by default.
     """
-    conditions = default_conditions() if conditions is None else tuple(conditions)
+    conditions = default_conditions(env_id) if conditions is None else tuple(conditions)
     seeds = tuple(int(s) for s in seeds)
     if not seeds:
         raise ValueError("seeds must name at least one seed")
@@ -396,14 +404,14 @@ def _load_sb3(path: str, algo: str) -> Any:
 
 
 def main(argv: Sequence[str] | None = None) -> RobustnessReport:
-    names = [c.name for c in default_conditions()]
+    names = [c.name for c in default_conditions("bh-dyn-v0")]
     parser = argparse.ArgumentParser(prog="python -m bh_dyn_env.evaluation", description=__doc__.splitlines()[0])
     parser.add_argument("--policy", default="zero", help="zero, random, hold, or the path of a saved SB3 model")
     parser.add_argument("--algo", default="sac", help="SB3 algorithm of a saved model (sac, td3, ...)")
     parser.add_argument("--env", default="bh-dyn-v0", help="environment id")
     parser.add_argument("--seeds", type=int, default=5, help="episodes per condition, seeds 0..N-1")
     parser.add_argument("--max-steps", type=int, default=1000, help="episode length limit (steps)")
-    parser.add_argument("--conditions", nargs="+", choices=names, default=names, help="conditions to run")
+    parser.add_argument("--conditions", nargs="+", choices=names, help="conditions to run (default: all for --env)")
     parser.add_argument("--out", type=Path, default=Path("robustness"), help="output folder")
     args = parser.parse_args(argv)
     if args.policy in BASELINES:
@@ -412,7 +420,12 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
         policy = _load_sb3(args.policy, args.algo)
     else:
         parser.error(f"--policy {args.policy!r} is neither a baseline ({', '.join(BASELINES)}) nor a file")
-    conditions = [c for c in default_conditions() if c.name in args.conditions]
+    available = default_conditions(args.env)
+    chosen = args.conditions or [c.name for c in available]
+    unavailable = set(chosen) - {c.name for c in available}
+    if unavailable:
+        parser.error(f"--conditions {', '.join(sorted(unavailable))} not available for {args.env}")
+    conditions = [c for c in available if c.name in chosen]
     report = evaluate(policy, args.env, conditions, range(args.seeds), args.max_steps)
     args.out.mkdir(parents=True, exist_ok=True)
     report.save_json(args.out / "robustness.json")

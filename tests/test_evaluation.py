@@ -201,6 +201,14 @@ def test_policy_adapters():
         as_policy(lambda o: o, weights=[1, 0, 0])
 
 
+def test_conditions_for_other_bipeds_skip_the_bh_rough_scene():
+    """The humanoid gets every condition but rough ground, whose scene exists for the BH only."""
+    names = {c.name for c in default_conditions("humanoid-lipm-v0")}
+    assert names == {c.name for c in default_conditions("bh-dyn-v0")} - {"rough_0.03"}
+    report = evaluate(BASELINES["zero"], env_id="humanoid-lipm-v0", seeds=(0,), max_steps=20)
+    assert {c.name for c in report.conditions} == names
+
+
 def test_evaluate_argument_errors():
     """Bad evaluate() arguments raise ValueErrors naming the problem."""
     with pytest.raises(ValueError, match="seeds"):
