@@ -37,8 +37,9 @@ def _check_scale(name: str, scale: Scale) -> None:
 class _SeededWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """A wrapper with a private generator, reseeded from ``reset(seed=...)``.
 
-    The wrapper's stream is derived from the seed and the wrapper's class, so it is
-    independent of the environment's own reset noise drawn from the same seed.
+    The wrapper's stream is a child of the seed's ``SeedSequence`` keyed by the wrapper's
+    class (as :class:`bh_dyn_env.wrappers.ActionNoise` does), so it is independent of the
+    environment's own reset noise drawn from the same seed.
     """
 
     def __init__(self, env: gym.Env, **kwargs):
@@ -49,7 +50,7 @@ class _SeededWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def _reseed(self, seed: int | None) -> None:
         if seed is not None:
-            self._rng = np.random.default_rng([seed, self._tag])
+            self._rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(self._tag,)))
 
     def _sample(self, scale: Scale, size: int | None = None) -> float | np.ndarray:
         if isinstance(scale, Sequence):
