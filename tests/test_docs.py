@@ -540,3 +540,12 @@ def test_images_render(tmp_path):
     stamp = files["picture"].stat().st_mtime_ns
     assert bh_docs.render_images(bh_dyn_env.ENV_IDS[0], tmp_path, gif=False, strip_frames=2) == files
     assert files["picture"].stat().st_mtime_ns == stamp
+
+
+def test_docstring_math_becomes_rst_math():
+    """Markdown-style math in a reST docstring renders as math; literal blocks keep their dollars."""
+    lines = ["Adds $K_r x$ and", "", "$$R = a", "+ b$$", "", "Run::", "", "    echo $HOME $x$", ">>> '$y$'"]
+    out = bh_docs.dollar_math_to_rst(lines)
+    assert out[0] == "Adds :math:`K_r x` and"
+    assert ".. math::" in out and "   R = a" in out and "   + b" in out
+    assert "    echo $HOME $x$" in out and ">>> '$y$'" in out

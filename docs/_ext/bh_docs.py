@@ -196,6 +196,21 @@ def env_page(env_id: str, images: dict[str, str] | None = None) -> str:
     return "\n".join(part for part in parts if part is not None)
 
 
+def env_summary(env_id: str) -> str:
+    """One line on an id: its module's docstring summary, without the leading ``id:``."""
+    module = inspect.getmodule(env_class(env_id))
+    line = (inspect.getdoc(module) or "").split("\n", 1)[0].strip()
+    head, sep, rest = line.partition(": ")
+    return (rest if sep and head == env_id else line).rstrip(".")
+
+
+def overview_table(env_ids: Iterable[str]) -> str:
+    """A Markdown table of the ids, each linked to its page, with its one-line summary."""
+    lines = ["| id | environment |", "| --- | --- |"]
+    lines += [f"| [`{env_id}`](project:#env-{env_id}) | {env_summary(env_id)} |" for env_id in env_ids]
+    return "\n".join(lines) + "\n"
+
+
 # --------------------------------------------------------------------------- rendering
 def _camera(model, lookat, distance: float, azimuth: float, elevation: float):
     import mujoco
@@ -351,6 +366,9 @@ def generate(app=None) -> None:
         page = ENV_PAGES_DIR / f"{env_id}.md"
         _write(page, env_page(env_id, relative))
         pages.add(page)
+    table = ENV_PAGES_DIR / "overview.inc"
+    _write(table, overview_table(bh_dyn_env.ENV_IDS))
+    pages.add(table)
     _prune(ENV_PAGES_DIR, pages)
     if render:
         _prune(IMAGE_DIR, images)
@@ -384,8 +402,61 @@ def _point_env_classes_to_cards(app, what, name, obj, options, lines) -> None:
         lines[:] = [f"The environment behind {links}; its card (the class docstring) is rendered there."]
 
 
+_INLINE_MATH = re.compile(r"(?<![\\$\w])\$(?=\S)([^$\n]+?)(?<=\S)\$(?![\w$])")
+
+
+def dollar_math_to_rst(lines: list[str]) -> list[str]:
+    """``$x$`` and ``$$ ... $$`` (Markdown-style math) in a reST docstring, as reST math.
+
+    Literal blocks (after ``::``) and doctest lines are left alone, so shell prompts and code
+    keep their dollars.
+    """
+    out: list[str] = []
+    literal_indent: int | None = None
+    math: list[str] | None = None
+    math_indent = 0
+    for line in lines:
+        stripped = line.strip()
+        indent = len(line) - len(line.lstrip())
+        if literal_indent is not None:
+            if stripped and indent <= literal_indent:
+                literal_indent = None
+            else:
+                out.append(line)
+                continue
+        if math is not None:
+            if stripped.endswith("$$"):
+                math.append(stripped[:-2])
+                out += ["", " " * math_indent + ".. math::", ""]
+                out += [" " * (math_indent + 3) + part for part in math if part.strip()] + [""]
+                math = None
+            else:
+                math.append(stripped)
+            continue
+        if stripped.startswith("$$"):
+            body = stripped[2:]
+            math_indent = indent
+            if body.endswith("$$") and len(body) >= 2:
+                out += ["", " " * indent + ".. math::", "", " " * (indent + 3) + body[:-2], ""]
+            else:
+                math = [body]
+            continue
+        if stripped.startswith(">>>") or stripped.startswith("..."):
+            out.append(line)
+            continue
+        out.append(_INLINE_MATH.sub(lambda m: f":math:`{m.group(1)}`", line))
+        if stripped.endswith("::") and not stripped.startswith(".."):
+            literal_indent = indent
+    return out
+
+
+def _docstring_math(app, what, name, obj, options, lines) -> None:
+    lines[:] = dollar_math_to_rst(lines)
+
+
 def setup(app):
     app.add_config_value("bh_render_images", True, "env")
     app.connect("builder-inited", generate)
     app.connect("autodoc-process-docstring", _point_env_classes_to_cards)
+    app.connect("autodoc-process-docstring", _docstring_math)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
