@@ -24,7 +24,7 @@ def objective_vector(info: dict) -> np.ndarray:
 
 
 def mechanical_power(data: mujoco.MjData) -> float:
-    """Total absolute actuator power sum_i |tau_i qdot_i| (W).
+    """Total absolute actuator power ``sum_i |tau_i qdot_i|`` (W).
 
     ``qfrc_actuator`` is zero on unactuated dofs (the free joint), so all dofs are summed.
     """
