@@ -39,6 +39,9 @@ myst_heading_anchors = 3
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"
 autodoc_default_options = {"exclude-members": "__init__, __new__"}
+# Overridden Gymnasium methods (step, reset) would inherit Gymnasium's docstrings, which are
+# written for MyST, not reST: document only what this package writes.
+autodoc_inherit_docstrings = False
 napoleon_google_docstring = True
 napoleon_numpy_docstring = False
 

@@ -525,7 +525,8 @@ def test_api_pages_cover_every_module():
     for expected in ("bh_dyn_env", "bh_dyn_env.registration", "bh_dyn_env.reference.lipm", "bh_dyn_env.rewards"):
         assert expected in modules
     assert not [m for m in modules if m.endswith("__main__")]
-    assert "```{automodule} bh_dyn_env.reference.lipm\n:members:" in bh_docs.api_page("bh_dyn_env.reference.lipm")
+    page = bh_docs.api_page("bh_dyn_env.reference.lipm")
+    assert "```{eval-rst}\n.. automodule:: bh_dyn_env.reference.lipm\n   :members:" in page
 
 
 def test_images_render(tmp_path):

@@ -328,9 +328,11 @@ def api_page(module: str) -> str:
     """The API page of one module: its docstring and documented members via autodoc."""
     mod = importlib.import_module(module)
     is_package = hasattr(mod, "__path__")
-    lines = [f"# `{module}`\n", f"```{{automodule}} {module}"]
+    # autodoc writes reST, so it runs inside eval-rst: in a MyST directive its output would be
+    # read as Markdown.
+    lines = [f"# `{module}`\n", "```{eval-rst}", f".. automodule:: {module}"]
     if not is_package:
-        lines += [":members:", ":show-inheritance:"]
+        lines += ["   :members:", "   :show-inheritance:"]
     lines.append("```\n")
     if is_package:
         children = [name for name in package_modules() if name.rpartition(".")[0] == module]
