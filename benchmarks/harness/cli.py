@@ -1,0 +1,173 @@
+"""The entry point the experiment scripts share: parse, check, run the grid, report."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+
+import gymnasium as gym
+
+from harness.config import Args, ExperimentArgs, FrontConfig, parse, saved_config_path, to_dict
+from harness.envs import make_env
+from harness.grid import run_grid
+from harness.pareto import check_cost, resolve_front
+from harness.report import write_report
+from harness.spec import ArmSpec, Experiment, FinalEvaluation
+
+Build = Callable[[Args, Path, int], Experiment]
+
+
+def main(args_type: type[Args], presets: Mapping[str, Args], build: Build, argv: Sequence[str] | None = None) -> int:
+    """Run an experiment script; the exit status is 0 when every run finished.
+
+    Bad options end with status 2 and a message naming them; a stop (Ctrl-C) with 130, the
+    runs' checkpoints kept for ``--resume``; failed runs with 1.
+    """
+    program = Path(sys.argv[0]).name
+    try:
+        args = parse(args_type, presets, argv)
+        args.check()
+        directory, stamp = _experiment_folder(args)
+        experiment = build(args, directory, stamp)
+        check_experiment(experiment)
+    except ValueError as error:
+        print(f"{program}: error: {error}", file=sys.stderr)
+        return 2
+    if args.resume is None:
+        directory.mkdir(parents=True)
+        config = {"name": experiment.name, "stamp": stamp, "script": program, "args": to_dict(args)}
+        saved_config_path(directory).write_text(json.dumps(config, indent=2))
+    _announce(experiment, args)
+    results = run_grid(experiment, args.workers, args.backend, args.ray_address, args.progress)
+    report = write_report(experiment)
+    print("\n" + report.table + "\n")
+    print("Results: " + ", ".join(str(path) for path in report.files))
+    return _conclude(experiment, results, sys.argv[0])
+
+
+def _experiment_folder(args: ExperimentArgs) -> tuple[Path, int]:
+    """The folder and stamp: the saved ones when resuming, else ``env__experiment__time``, unused."""
+    if args.resume is not None:
+        return args.resume, int(json.loads(saved_config_path(args.resume).read_text())["stamp"])
+    stamp = int(time.time())
+    while (args.output_dir / f"{args.env_id}__{args.exp_name}__{stamp}").exists():
+        stamp += 1
+    return args.output_dir / f"{args.env_id}__{args.exp_name}__{stamp}", stamp
+
+
+def experiment_from_args(
+    args: ExperimentArgs,
+    directory: Path,
+    stamp: int,
+    *,
+    title: str,
+    arms: Sequence[ArmSpec],
+    front: FrontConfig | None = None,
+    vector_env_id: str | None = None,
+    final_evaluations: Mapping[str, FinalEvaluation] | None = None,
+) -> Experiment:
+    """An :class:`Experiment` from the options every script has, its arms and its evaluations.
+
+    Args:
+        args: The parsed options.
+        directory: The experiment's folder.
+        stamp: Its start time, part of run names.
+        title: One line for plots and the summary.
+        arms: The arms, in legend order.
+        front: Vector-objective evaluation options, for experiments that evaluate on them.
+        vector_env_id: The multi-objective environment the evaluation runs on.
+        final_evaluations: Evaluations of each trained policy (see ``harness.spec.FinalEvaluation``).
+    """
+    if not arms:
+        raise ValueError("arms must name at least one arm")
+    spec = None
+    if front is not None:
+        front.check()
+        spec = resolve_front(front, vector_env_id, _reward_dim(vector_env_id, args.parsed_env_kwargs()))
+        between = args.budget.chunk_steps * args.budget.eval_every
+        check_cost(spec, front, between, any(arm.multi_objective for arm in arms))
+    return Experiment(
+        name=args.exp_name,
+        title=title,
+        preset=args.preset,
+        directory=directory,
+        stamp=stamp,
+        arms=tuple(arms),
+        seeds=tuple(args.seeds),
+        chunks=args.budget.chunks,
+        chunk_steps=args.budget.chunk_steps,
+        eval_every=args.budget.eval_every,
+        front=spec,
+        wandb_mode=args.wandb_mode,
+        wandb_project=args.wandb_project_name,
+        wandb_entity=args.wandb_entity,
+        torch_threads=args.torch_threads,
+        final_window=args.final_window,
+        plot_points=args.plot_points,
+        config=to_dict(args),
+        final_evaluations=dict(final_evaluations or {}),
+    )
+
+
+def _reward_dim(env_id: str | None, env_kwargs: Mapping[str, object]) -> int:
+    import mo_gymnasium as mo_gym
+
+    import bh_dyn_env  # noqa: F401  (registers the package's environments)
+
+    try:
+        env = mo_gym.make(env_id, **env_kwargs)
+    except (gym.error.Error, TypeError, ValueError) as error:
+        raise ValueError(f"cannot make the multi-objective environment {env_id!r}: {error}") from None
+    reward_space = getattr(env.unwrapped, "reward_space", None)
+    env.close()
+    if reward_space is None:
+        raise ValueError(f"{env_id!r} is not multi-objective: its unwrapped env has no reward_space")
+    return int(reward_space.shape[0])
+
+
+def check_experiment(experiment: Experiment) -> None:
+    """Make every arm's environments once, so that a bad id, option or wrapper fails here, named."""
+    for arm in experiment.arms:
+        train = _made(arm, vector=False)
+        if experiment.evaluates_front(arm):
+            evaluation = _made(arm, vector=True)
+            if evaluation.observation_space != train.observation_space:
+                raise ValueError(
+                    f"arm {arm.name}: {arm.vector_env_id} observes {evaluation.observation_space}, but {arm.env_id} "
+                    f"observes {train.observation_space}; the arm cannot be evaluated on the vector objectives"
+                )
+            evaluation.close()
+        train.close()
+
+
+def _made(arm: ArmSpec, vector: bool) -> gym.Env:
+    env_id = arm.vector_env_id if vector else arm.env_id
+    try:
+        return make_env(arm, vector=vector)
+    except (gym.error.Error, TypeError, ValueError) as error:
+        raise ValueError(f"arm {arm.name}: cannot make {env_id!r} with {dict(arm.env_kwargs)}: {error}") from None
+
+
+def _announce(experiment: Experiment, args: ExperimentArgs) -> None:
+    runs = len(experiment.arms) * len(experiment.seeds)
+    print(f"{experiment.title}")
+    print(
+        f"{args.preset} preset: {len(experiment.arms)} arms x {len(experiment.seeds)} seeds = {runs} runs of "
+        f"{experiment.total_steps:,} steps ({experiment.chunks} x {experiment.chunk_steps:,}), "
+        f"backend {args.backend}, W&B {experiment.wandb_mode}"
+    )
+    print(f"Folder: {experiment.directory}")
+
+
+def _conclude(experiment: Experiment, results: Sequence[Mapping[str, object]], script: str) -> int:
+    statuses = [result["status"] for result in results]
+    if experiment.wandb_mode == "offline":
+        print(f"W&B offline runs: wandb sync {experiment.directory}/runs/*/wandb/offline-run-*")
+    if all(status == "finished" for status in statuses):
+        return 0
+    unfinished = ", ".join(sorted(set(statuses)))
+    print(f"Not finished ({unfinished}); continue with: python {script} --resume {experiment.directory}")
+    return 1 if "failed" in statuses else 130

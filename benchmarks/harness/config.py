@@ -1,0 +1,425 @@
+"""Command-line configuration shared by the experiment scripts, in CleanRL's style.
+
+Every script defines a ``@dataclass`` of arguments (a docstring per field, which tyro turns
+into ``--help``) that extends :class:`ExperimentArgs`, and a dict of presets, instances of that
+dataclass. ``--preset`` picks the instance that supplies the defaults; every other option
+overrides one field of it. ``--resume DIR`` takes the defaults from ``DIR/config.json`` instead,
+and refuses options that would change what the saved runs mean.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import dataclasses
+import json
+import math
+import sys
+import types
+import typing
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Literal, TypeVar
+
+import tyro
+
+Preset = Literal["smoke", "short", "paper"]
+Args = TypeVar("Args", bound="ExperimentArgs")
+
+# Options that change how a run executes or is reported, not what it computes: --resume may change them.
+EXECUTION_FIELDS = frozenset(
+    {"resume", "output_dir", "workers", "backend", "ray_address", "progress", "final_window", "plot_points"}
+)
+
+
+@dataclass
+class Budget:
+    """Training budget: every run takes chunks x chunk_steps environment steps."""
+
+    chunks: int = 40
+    """Training chunks (the paper's learn() calls); each ends with a checkpoint."""
+    chunk_steps: int = 50_000
+    """Environment steps per chunk. The step counter runs on across chunks."""
+    eval_every: int = 1
+    """Evaluate on the vector objectives every this many chunks (and after the last one)."""
+
+    def check(self) -> None:
+        _positive_int("budget.chunks", self.chunks)
+        _positive_int("budget.chunk_steps", self.chunk_steps)
+        _positive_int("budget.eval_every", self.eval_every)
+
+
+@dataclass
+class SACConfig:
+    """Stable-Baselines3 SAC: SB3's defaults, with the paper's learning_starts."""
+
+    learning_rate: float = 3e-4
+    """Adam learning rate (actor, critics, entropy coefficient)."""
+    buffer_size: int = 1_000_000
+    """Replay buffer capacity; capped at the run's total steps, where it never fills anyway."""
+    learning_starts: int = 10_000
+    """Uniform random steps before the first update (the paper: 10000; SB3's default: 100)."""
+    batch_size: int = 256
+    """Minibatch size."""
+    tau: float = 0.005
+    """Polyak coefficient of the target critics."""
+    gamma: float = 0.99
+    """Discount factor."""
+    train_freq: int = 1
+    """Environment steps between updates."""
+    gradient_steps: int = 1
+    """Gradient steps per update."""
+    ent_coef: str = "auto"
+    """Entropy coefficient: a number, 'auto' (learned) or 'auto_<initial value>'."""
+    target_update_interval: int = 1
+    """Gradient steps between target updates."""
+    target_entropy: str = "auto"
+    """Target entropy of the learned coefficient: 'auto' (-action dims) or a number."""
+    net_arch: tuple[int, ...] = (256, 256)
+    """Hidden layer sizes of actor and critics."""
+
+    def check(self) -> None:
+        _off_policy_checks("sac", self)
+        _coefficient("sac.ent_coef", self.ent_coef, auto_prefix=True)
+        _coefficient("sac.target_entropy", self.target_entropy, auto_prefix=False)
+        _positive_int("sac.target_update_interval", self.target_update_interval)
+
+
+@dataclass
+class TD3Config:
+    """Stable-Baselines3 TD3 with the paper's learning rate, batch, network and learning_starts."""
+
+    learning_rate: float = 1e-3
+    """Adam learning rate of actor and critics (the paper: 1e-3)."""
+    buffer_size: int = 1_000_000
+    """Replay buffer capacity; capped at the run's total steps, where it never fills anyway."""
+    learning_starts: int = 10_000
+    """Uniform random steps before the first update (the paper: 10000)."""
+    batch_size: int = 256
+    """Minibatch size (the paper: 256)."""
+    tau: float = 0.005
+    """Polyak coefficient of the targets."""
+    gamma: float = 0.99
+    """Discount factor."""
+    train_freq: int = 1
+    """Environment steps between updates."""
+    gradient_steps: int = 1
+    """Gradient steps per update."""
+    policy_delay: int = 2
+    """Critic updates per actor update."""
+    target_policy_noise: float = 0.2
+    """Standard deviation of the target policy smoothing noise."""
+    target_noise_clip: float = 0.5
+    """Clip of the target policy smoothing noise."""
+    net_arch: tuple[int, ...] = (400, 300)
+    """Hidden layer sizes of actor and critics (the paper: [400, 300])."""
+
+    def check(self) -> None:
+        _off_policy_checks("td3", self)
+        _positive_int("td3.policy_delay", self.policy_delay)
+        _non_negative("td3.target_policy_noise", self.target_policy_noise)
+        _non_negative("td3.target_noise_clip", self.target_noise_clip)
+
+
+@dataclass
+class CAPQLConfig:
+    """morl-baselines CAPQL with the paper's gamma, learning_starts, batch size and alpha."""
+
+    learning_rate: float = 3e-4
+    """Adam learning rate of policy and Q-networks."""
+    gamma: float = 0.99
+    """Discount factor (the paper: 0.99)."""
+    tau: float = 0.005
+    """Polyak coefficient of the target Q-networks."""
+    buffer_size: int = 1_000_000
+    """Replay memory capacity; capped at the run's total steps, where it never fills anyway."""
+    net_arch: tuple[int, ...] = (256, 256)
+    """Hidden layer sizes of policy and Q-networks."""
+    batch_size: int = 256
+    """Minibatch size (the paper: 256)."""
+    num_q_nets: int = 2
+    """Q-networks (the minimum of them is the target)."""
+    alpha: float = 0.005
+    """Entropy regularisation coefficient (the paper: 0.005)."""
+    learning_starts: int = 1000
+    """Uniform random steps before the first update (the paper: 1000); at least batch_size."""
+    gradient_updates: int = 1
+    """Gradient updates per environment step."""
+
+    def check(self) -> None:
+        _positive("capql.learning_rate", self.learning_rate)
+        _unit_interval("capql.gamma", self.gamma)
+        _unit_interval("capql.tau", self.tau)
+        _positive_int("capql.buffer_size", self.buffer_size)
+        _net_arch("capql.net_arch", self.net_arch)
+        _positive_int("capql.batch_size", self.batch_size)
+        _positive_int("capql.num_q_nets", self.num_q_nets)
+        _non_negative("capql.alpha", self.alpha)
+        _positive_int("capql.gradient_updates", self.gradient_updates)
+        if self.learning_starts < self.batch_size:
+            raise ValueError(
+                f"capql.learning_starts ({self.learning_starts}) must be at least capql.batch_size "
+                f"({self.batch_size}): morl-baselines CAPQL samples a full batch at its first update"
+            )
+
+
+@dataclass
+class FrontConfig:
+    """Evaluation on the vector objectives, through morl-baselines' evaluation utilities."""
+
+    n_weights: int = 15
+    """Equally spaced weight vectors (morl-baselines' equally_spaced_weights) CAPQL is evaluated with."""
+    weights: tuple[str, ...] = ()
+    """Explicit weight vectors instead, each comma-separated ('0.5,0.25,0.25'), non-negative, summing to 1."""
+    episodes: int = 2
+    """Episodes averaged per point."""
+    max_episode_steps: int = 1000
+    """Evaluation episodes end here (bounds the cost: at most n_weights x episodes x this many steps)."""
+    eu_weights: int = 50
+    """Equally spaced weights the expected utility averages over."""
+    ref_point: tuple[float, ...] | None = None
+    """Hypervolume reference point; default: per-step floors of the environment's objectives x max_episode_steps."""
+    max_cost: float = 1.0
+    """Refuse settings whose evaluation steps exceed this many per training step between evaluations.
+    An evaluation step (no gradients) costs about a twentieth of a training step here, so 1.0 keeps
+    evaluation near 5% of the run's time."""
+
+    def check(self) -> None:
+        _positive_int("front.n_weights", self.n_weights)
+        _positive_int("front.episodes", self.episodes)
+        _positive_int("front.max_episode_steps", self.max_episode_steps)
+        _positive_int("front.eu_weights", self.eu_weights)
+        _positive("front.max_cost", self.max_cost)
+        if self.ref_point is not None and not all(math.isfinite(v) for v in self.ref_point):
+            raise ValueError(f"front.ref_point must be finite numbers, got {self.ref_point}")
+
+    def parsed_weights(self, reward_dim: int) -> tuple[tuple[float, ...], ...]:
+        """The explicit weights as vectors of ``reward_dim`` numbers; a ValueError names a bad one."""
+        vectors = []
+        for text in self.weights:
+            try:
+                vector = tuple(float(v) for v in text.split(","))
+            except ValueError:
+                raise ValueError(f"front.weights: {text!r} is not comma-separated numbers") from None
+            if len(vector) != reward_dim:
+                raise ValueError(f"front.weights: {text!r} has {len(vector)} values, the objectives are {reward_dim}")
+            if min(vector) < 0 or not math.isclose(sum(vector), 1.0, abs_tol=1e-6):
+                raise ValueError(f"front.weights: {text!r} must be non-negative and sum to 1")
+            vectors.append(vector)
+        return tuple(vectors)
+
+
+@dataclass
+class ExperimentArgs:
+    """Options every experiment script has."""
+
+    preset: Preset = "paper"
+    """Defaults to start from: smoke (the test suite's, under 2 minutes), short (about 30 minutes
+    on 2 CPU cores), paper (the paper's settings: 40 x 50k steps)."""
+    exp_name: str = "experiment"
+    """Name of the experiment, in folder and run names."""
+    env_id: str = "bh-dyn-v0"
+    """Single-objective environment (the SB3 arms train on it); the experiment's folder is named after it."""
+    seeds: tuple[int, ...] = (0, 1, 2)
+    """Seeds; every arm runs once per seed."""
+    output_dir: Path = Path("runs")
+    """Folder that receives the experiment's folder."""
+    resume: Path | None = None
+    """An experiment folder to continue from its checkpoints (its saved configuration is the default)."""
+    workers: int = 0
+    """Runs in parallel (local worker processes or Ray tasks); 0: one per CPU core."""
+    backend: Literal["local", "ray"] = "local"
+    """Where runs execute: local worker processes, or Ray tasks (pip install 'bh-dyn-env[ray]')."""
+    ray_address: str | None = None
+    """Ray cluster to join (ray.init's address); None starts a local one. The output folder must be
+    storage every node shares."""
+    torch_threads: int = 1
+    """Torch threads per run; 1 keeps runs reproducible and lets workers share the cores."""
+    wandb_mode: Literal["offline", "online", "disabled"] = "offline"
+    """W&B mode: offline needs no account (upload later with wandb sync), online logs live."""
+    wandb_project_name: str = "bh-dyn-env"
+    """W&B project."""
+    wandb_entity: str | None = None
+    """W&B entity (team or user); None: your default one."""
+    progress: bool = True
+    """Progress bars (shown on a terminal only)."""
+    final_window: float = 0.1
+    """Share of the budget, at its end, whose episodes make the final figures of the summary."""
+    plot_points: int = 50
+    """Bins along the step axis of the curves."""
+    env_kwargs: str = "{}"
+    """JSON object of keyword arguments for every environment of the experiment, e.g. '{"efficiency_form": "paper"}'."""
+    budget: Budget = field(default_factory=Budget)
+
+    def check(self) -> None:
+        """Raise a ValueError naming the first bad option."""
+        if not self.seeds:
+            raise ValueError("seeds must name at least one seed")
+        if len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
+            raise ValueError(f"seeds must be distinct non-negative integers, got {self.seeds}")
+        if not self.exp_name or any(c in self.exp_name for c in "/\\ "):
+            raise ValueError(f"exp_name must be a non-empty name without spaces or slashes, got {self.exp_name!r}")
+        if self.workers < 0:
+            raise ValueError(f"workers must be 0 (one per core) or positive, got {self.workers}")
+        _positive_int("torch_threads", self.torch_threads)
+        if not 0 < self.final_window <= 1:
+            raise ValueError(f"final_window must lie in (0, 1], got {self.final_window}")
+        if self.plot_points < 2:
+            raise ValueError(f"plot_points must be at least 2, got {self.plot_points}")
+        self.parsed_env_kwargs()
+        self.budget.check()
+
+    def parsed_env_kwargs(self) -> dict[str, Any]:
+        """``env_kwargs`` as a dict; a ValueError if it is not a JSON object."""
+        try:
+            kwargs = json.loads(self.env_kwargs)
+        except json.JSONDecodeError as error:
+            raise ValueError(f"env_kwargs is not valid JSON: {error}") from None
+        if not isinstance(kwargs, dict):
+            raise ValueError(f"env_kwargs must be a JSON object, got {self.env_kwargs!r}")
+        return kwargs
+
+
+def parse(args_type: type[Args], presets: Mapping[str, Args], argv: Sequence[str] | None = None) -> Args:
+    """The script's arguments: a preset (or a saved configuration) overridden by the command line."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    early = argparse.ArgumentParser(add_help=False)
+    early.add_argument("--preset", choices=list(presets), default="paper")
+    early.add_argument("--resume", type=Path, default=None)
+    known, _ = early.parse_known_args(argv)
+    default = load_saved(args_type, known.resume) if known.resume is not None else presets[known.preset]
+    args = tyro.cli(args_type, default=copy.deepcopy(default), args=argv, description=args_type.__doc__)
+    if known.resume is not None:
+        check_resumable(default, args)
+    return args
+
+
+def saved_config_path(directory: Path) -> Path:
+    return Path(directory) / "config.json"
+
+
+def load_saved(args_type: type[Args], directory: Path) -> Args:
+    """The configuration an experiment folder was started with."""
+    path = saved_config_path(directory)
+    if not path.is_file():
+        raise ValueError(f"--resume {directory}: no experiment there ({path.name} is missing)")
+    saved = json.loads(path.read_text())
+    return from_dict(args_type, saved["args"])
+
+
+def to_dict(args: ExperimentArgs) -> dict[str, Any]:
+    """The arguments as JSON-ready data."""
+    return json.loads(json.dumps(asdict(args), default=str))
+
+
+def from_dict(cls: type, data: Mapping[str, Any]) -> Any:
+    """Rebuild a (nested) arguments dataclass from :func:`to_dict`'s output."""
+    hints = typing.get_type_hints(cls)
+    values = {}
+    for f in dataclasses.fields(cls):
+        if f.name not in data:
+            continue
+        hint, value = hints[f.name], data[f.name]
+        if dataclasses.is_dataclass(hint):
+            value = from_dict(hint, value)
+        elif isinstance(value, list):
+            value = tuple(value)
+        elif value is not None and Path in _type_options(hint):
+            value = Path(value)
+        values[f.name] = value
+    return cls(**values)
+
+
+def _type_options(hint: Any) -> tuple[Any, ...]:
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        return typing.get_args(hint)
+    return (hint,)
+
+
+def check_resumable(saved: ExperimentArgs, given: ExperimentArgs) -> None:
+    """Refuse options that differ from the saved configuration, except execution options and more chunks."""
+    before, after = _flatten(to_dict(saved)), _flatten(to_dict(given))
+    changed = [
+        key
+        for key in sorted(set(before) | set(after))
+        if key.split(".")[0] not in EXECUTION_FIELDS and key != "budget.chunks" and before.get(key) != after.get(key)
+    ]
+    if changed:
+        details = ", ".join(f"{key} (saved {before.get(key)!r}, given {after.get(key)!r})" for key in changed)
+        raise ValueError(f"--resume continues the saved configuration; these options differ from it: {details}")
+    if given.budget.chunks < saved.budget.chunks:
+        raise ValueError(f"--resume may add chunks, not remove them (saved {saved.budget.chunks})")
+
+
+def _flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    flat = {}
+    for key, value in data.items():
+        if isinstance(value, Mapping):
+            flat.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
+
+
+def _off_policy_checks(prefix: str, config: SACConfig | TD3Config) -> None:
+    _positive(f"{prefix}.learning_rate", config.learning_rate)
+    _positive_int(f"{prefix}.buffer_size", config.buffer_size)
+    _non_negative(f"{prefix}.learning_starts", config.learning_starts)
+    _positive_int(f"{prefix}.batch_size", config.batch_size)
+    _unit_interval(f"{prefix}.tau", config.tau)
+    _unit_interval(f"{prefix}.gamma", config.gamma)
+    _positive_int(f"{prefix}.train_freq", config.train_freq)
+    _positive_int(f"{prefix}.gradient_steps", config.gradient_steps)
+    _net_arch(f"{prefix}.net_arch", config.net_arch)
+
+
+def parse_coefficient(text: str) -> float | str:
+    """A number, or an SB3 'auto'/'auto_<x>' string, as SB3 takes it."""
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def _coefficient(name: str, text: str, auto_prefix: bool) -> None:
+    value = parse_coefficient(text)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ValueError(f"{name} must be finite, got {text!r}")
+        return
+    if value == "auto":
+        return
+    if auto_prefix and value.startswith("auto_"):
+        try:
+            if float(value[5:]) > 0:
+                return
+        except ValueError:
+            pass
+    allowed = "a number, 'auto' or 'auto_<positive number>'" if auto_prefix else "a number or 'auto'"
+    raise ValueError(f"{name} must be {allowed}, got {text!r}")
+
+
+def _positive_int(name: str, value: int) -> None:
+    if not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+
+
+def _positive(name: str, value: float) -> None:
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a positive number, got {value!r}")
+
+
+def _non_negative(name: str, value: float) -> None:
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"{name} must be a non-negative number, got {value!r}")
+
+
+def _unit_interval(name: str, value: float) -> None:
+    if not 0 < value <= 1:
+        raise ValueError(f"{name} must lie in (0, 1], got {value!r}")
+
+
+def _net_arch(name: str, sizes: tuple[int, ...]) -> None:
+    if not sizes or min(sizes) < 1:
+        raise ValueError(f"{name} must be one or more positive layer sizes, got {sizes!r}")

@@ -1,0 +1,259 @@
+"""One run: an arm trained with one seed, in chunks, each ending with a checkpoint.
+
+A run's folder holds its logs (``episodes.csv``, ``losses.csv``, ``evals.csv``, ``fronts.csv``,
+``tb/``, ``wandb/``), its latest checkpoint, ``status.json``, ``progress.json`` (polled by the
+grid for the progress bars), ``timing.json`` and, once trained, ``final.json``. A stop request
+(the grid's ``STOP`` file, written on Ctrl-C) ends the run after the step in progress with a
+checkpoint at that very step; a killed run resumes from its last chunk's checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import time
+import traceback
+import uuid
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from harness.envs import EpisodeRecorder, StopRequested, make_env
+from harness.logger import ResumePoint, RunLogger
+from harness.pareto import FrontEvaluator
+from harness.spec import ArmSpec, Experiment, TrainedPolicy
+from harness.trainers import loss_names, make_trainer
+
+STOP_FILE = "STOP"
+CHECKPOINT, CHECKPOINT_NEW, CHECKPOINT_OLD = "checkpoint", "checkpoint.tmp", "checkpoint.old"
+EVAL_SEED_OFFSET = 10_000  # evaluation episodes start from other states than training's
+PROGRESS_SECONDS = 1.0
+
+
+def write_json(path: Path, data: Any) -> None:
+    """Write JSON atomically, so a reader (or a kill) never sees half a file."""
+    temporary = path.with_name(f".{path.name}.tmp")
+    temporary.write_text(json.dumps(data, indent=2))
+    os.replace(temporary, path)
+
+
+def read_json(path: Path) -> dict[str, Any] | None:
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def latest_checkpoint(run_dir: Path) -> tuple[Path, dict[str, Any]] | None:
+    """The newest complete checkpoint and its state (the old one survives a crash mid-swap)."""
+    for name in (CHECKPOINT, CHECKPOINT_OLD):
+        state = read_json(run_dir / name / "state.json")
+        if state is not None:
+            return run_dir / name, state
+    return None
+
+
+def run_job(experiment: Experiment, arm_name: str, seed: int) -> dict[str, Any]:
+    """Train one arm with one seed to the budget, continuing from its checkpoint if it has one."""
+    arm = experiment.arm(arm_name)
+    run_dir = experiment.run_dir(arm, seed)
+    status = read_json(run_dir / "status.json") or {}
+    summary = {"run": run_dir.name, "arm": arm.name, "seed": seed}
+    if status.get("status") == "finished" and status.get("steps") == experiment.total_steps:
+        return {**summary, **status}
+    if (experiment.directory / STOP_FILE).exists():
+        return {**summary, "status": "not started", "steps": status.get("steps", 0)}
+    session = None
+    try:
+        session = _Session(experiment, arm, seed)
+        outcome = session.run()
+    except Exception:
+        steps = session.steps if session else status.get("steps", 0)
+        write_json(run_dir / "status.json", {"status": "failed", "steps": steps, "error": traceback.format_exc()})
+        raise
+    finally:
+        if session is not None:
+            session.close()
+    return {**summary, "status": outcome, "steps": session.steps}
+
+
+class _Heartbeat:
+    """Runs before every environment step: honours a stop request, and every PROGRESS_SECONDS
+    flushes the logs (so they can be watched live) and refreshes progress.json."""
+
+    def __init__(self, stop_file: Path, progress_file: Path, total: int, flush: Callable[[], None]) -> None:
+        self._stop_file = stop_file
+        self._progress_file = progress_file
+        self._total = total
+        self._flush = flush
+        self._last = 0.0
+
+    def __call__(self, steps: int) -> None:
+        if self._stop_file.exists():
+            self.write(steps)
+            raise StopRequested
+        now = time.monotonic()
+        if now - self._last >= PROGRESS_SECONDS:
+            self.write(steps)
+            self._last = now
+
+    def write(self, steps: int) -> None:
+        self._flush()
+        write_json(self._progress_file, {"steps": steps, "total": self._total})
+
+
+class _Session:
+    """One process's share of a run: from its checkpoint (or the start) to the budget or a stop."""
+
+    def __init__(self, experiment: Experiment, arm: ArmSpec, seed: int) -> None:
+        import torch
+
+        self._experiment, self._arm, self._seed = experiment, arm, seed
+        self._dir = experiment.run_dir(arm, seed)
+        checkpoint = latest_checkpoint(self._dir)
+        if checkpoint is None and self._dir.exists():
+            shutil.rmtree(self._dir)  # a session killed before its first checkpoint: start afresh
+        self._dir.mkdir(parents=True, exist_ok=True)
+        state = checkpoint[1] if checkpoint else {}
+        self._state = {
+            "steps": int(state.get("steps", 0)),
+            "train_seconds": float(state.get("train_seconds", 0.0)),
+            "eval_seconds": float(state.get("eval_seconds", 0.0)),
+            "wall_seconds": float(state.get("wall_seconds", 0.0)),
+            "sessions": int(state.get("sessions", 0)) + 1,
+            "wandb_id": state.get("wandb_id") or uuid.uuid4().hex[:12],
+        }
+        self._started = time.perf_counter()
+        torch.set_num_threads(experiment.torch_threads)
+        write_json(self._dir / "status.json", {"status": "running", "steps": self._state["steps"]})
+
+        front = experiment.front
+        names = front.objective_names if experiment.evaluates_front(arm) else ()
+        env = make_env(arm)
+        resume = ResumePoint(self._state["steps"], state["recorder"]["episodes"]) if checkpoint else None
+        self.logger = RunLogger(experiment, arm, seed, loss_names(arm), names, self._state["wandb_id"], resume)
+        progress = self._dir / "progress.json"
+        self._heartbeat = _Heartbeat(
+            experiment.directory / STOP_FILE, progress, experiment.total_steps, self.logger.flush
+        )
+        self._env = EpisodeRecorder(env, self.logger.episode, self._heartbeat)
+        reward_dim = len(front.ref_point) if front else 1
+        ref_point = np.asarray(front.ref_point if front else np.zeros(reward_dim), dtype=float)
+        self._trainer = make_trainer(arm, self._env, seed, self.logger.losses, experiment.total_steps, ref_point)
+        if checkpoint:
+            self._trainer.load(checkpoint[0], state["trainer"], seed + self._state["steps"])
+            self._env.restore(state["recorder"])
+        self._evaluator = None
+        if experiment.evaluates_front(arm):
+            self._evaluator = FrontEvaluator(
+                front,
+                lambda: make_env(arm, vector=True, max_episode_steps=front.max_episode_steps),
+                EVAL_SEED_OFFSET + seed,
+            )
+
+    @property
+    def steps(self) -> int:
+        return self._state["steps"]
+
+    def run(self) -> str:
+        """Train chunk by chunk; ``finished`` or ``stopped``."""
+        while self._state["steps"] < self._experiment.total_steps:
+            if not self._train_chunk():
+                self._write_status("stopped")
+                return "stopped"
+        self._final_evaluations()
+        self._write_status("finished")
+        return "finished"
+
+    def _train_chunk(self) -> bool:
+        """Train to the end of the current chunk, evaluate if due, checkpoint; False if stopped."""
+        chunk_steps = self._experiment.chunk_steps
+        start = self._trainer.steps
+        chunk_end = (start // chunk_steps + 1) * chunk_steps
+        began = time.perf_counter()
+        stopped = False
+        try:
+            self._trainer.learn(chunk_end - start)
+        except StopRequested:
+            stopped = True
+        elapsed = time.perf_counter() - began
+        steps = self._trainer.steps
+        if not stopped and steps != chunk_end:
+            raise RuntimeError(f"{self._arm.algo} stopped at step {steps}, its chunk ends at {chunk_end}")
+        self._state["steps"] = steps
+        self._state["train_seconds"] += elapsed
+        if steps > start:
+            self.logger.speed(steps, (steps - start) / elapsed)
+        if not stopped and self._evaluation_due(steps):
+            self._evaluate(steps)
+        self._checkpoint()
+        return not stopped
+
+    def _evaluation_due(self, step: int) -> bool:
+        chunk = step // self._experiment.chunk_steps
+        last = step == self._experiment.total_steps
+        return self._evaluator is not None and (chunk % self._experiment.eval_every == 0 or last)
+
+    def _evaluate(self, step: int) -> None:
+        result = self._evaluator(self._trainer.model, self._arm.multi_objective)
+        self._state["eval_seconds"] += result.seconds
+        self.logger.evaluation(step, result)
+
+    def _checkpoint(self) -> None:
+        """Write the checkpoint beside the old one, then swap, so one complete checkpoint always exists."""
+        if self._env.steps != self._trainer.steps:
+            raise RuntimeError(
+                f"step counts disagree: recorder {self._env.steps}, {self._arm.algo} {self._trainer.steps}"
+            )
+        self.logger.flush()  # every row up to this step is on disk before the checkpoint names it
+        new, current, old = (self._dir / name for name in (CHECKPOINT_NEW, CHECKPOINT, CHECKPOINT_OLD))
+        shutil.rmtree(new, ignore_errors=True)
+        new.mkdir()
+        trainer_state = self._trainer.save(new)
+        self._state["wall_seconds"] = self._wall_seconds()
+        write_json(new / "state.json", {**self._state, "trainer": trainer_state, "recorder": self._env.state()})
+        shutil.rmtree(old, ignore_errors=True)
+        if current.exists():
+            current.rename(old)
+        new.rename(current)
+        shutil.rmtree(old, ignore_errors=True)
+        self._heartbeat.write(self._state["steps"])
+        self._write_status("running")
+        self._write_timing()
+
+    def _wall_seconds(self) -> float:
+        return self._state["wall_seconds"] + time.perf_counter() - self._started
+
+    def _final_evaluations(self) -> None:
+        arm = self._arm
+        dim = len(self._experiment.front.ref_point) if arm.multi_objective and self._experiment.front else None
+        weights = tuple([1.0 / dim] * dim) if dim else None
+        policy = TrainedPolicy(arm, self._seed, self._trainer.steps, self._trainer.model, weights)
+        results: dict[str, Mapping[str, float]] = {}
+        for name, evaluation in self._experiment.final_evaluations.items():
+            results[name] = {key: float(value) for key, value in evaluation(policy).items()}
+        write_json(self._dir / "final.json", results)
+
+    def _write_status(self, status: str) -> None:
+        write_json(self._dir / "status.json", {"status": status, "steps": self._state["steps"]})
+
+    def _write_timing(self) -> None:
+        train, evaluation = self._state["train_seconds"], self._state["eval_seconds"]
+        write_json(
+            self._dir / "timing.json",
+            {
+                "steps": self._state["steps"],
+                "train_seconds": train,
+                "eval_seconds": evaluation,
+                "eval_share": evaluation / (train + evaluation) if train + evaluation else 0.0,
+                "wall_seconds": self._state["wall_seconds"],
+                "sessions": self._state["sessions"],
+                "steps_per_second": self._state["steps"] / train if train else 0.0,
+            },
+        )
+
+    def close(self) -> None:
+        self.logger.close()
+        self._env.close()
+        if self._evaluator is not None:
+            self._evaluator.close()
