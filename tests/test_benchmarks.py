@@ -1,0 +1,340 @@
+"""The benchmark scripts: each smoke preset end to end, their logs, configuration, rl-zoo3 files."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import inspect
+import json
+import math
+import os
+import subprocess
+import sys
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCHMARKS = ROOT / "benchmarks"
+SCRIPTS = {
+    "exp1_td3_action_noise": {"arms": ("no_noise", "exploration_noise", "actuator_noise"), "front": False},
+    "exp2_sac_reference": {"arms": ("with_reference", "without_reference"), "front": False},
+    "exp3_sac_vs_capql_humanoid": {"arms": ("sac", "capql"), "front": True},
+    "exp4_sac_vs_capql": {"arms": ("sac", "capql"), "front": True},
+}
+SMOKE_STEPS, SMOKE_CHUNK, SMOKE_SEEDS = 300, 150, (0, 1)
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def run_script(name: str, *args: str, timeout: int = 600) -> subprocess.CompletedProcess:
+    """Run a benchmark script in a fresh interpreter, as a user would."""
+    env = {**os.environ, "MUJOCO_GL": "egl", "WANDB_SILENT": "true"}
+    command = [sys.executable, str(BENCHMARKS / f"{name}.py"), *args]
+    return subprocess.run(command, capture_output=True, text=True, timeout=timeout, env=env, cwd=ROOT)
+
+
+def load_script(name: str):
+    """Import a script as a module (the harness beside it on sys.path)."""
+    if str(BENCHMARKS) not in sys.path:
+        sys.path.insert(0, str(BENCHMARKS))
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[name]
+
+
+def rows(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as file:
+        return list(csv.DictReader(file))
+
+
+@cache
+def smoke(name: str, root: Path) -> tuple[subprocess.CompletedProcess, Path]:
+    """One smoke run per script, shared by the tests that read its outputs."""
+    result = run_script(name, "--preset", "smoke", "--output-dir", str(root / name), "--workers", "2")
+    folders = list((root / name).glob("*")) if (root / name).exists() else []
+    return result, folders[0] if folders else root / name
+
+
+@pytest.fixture(scope="module")
+def smoke_root(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("smoke")
+
+
+def run_dirs(folder: Path, arm: str) -> list[Path]:
+    return sorted(d for d in (folder / "runs").iterdir() if f"-{arm}__" in d.name)
+
+
+def final_window_mean(episodes: list[dict[str, str]], key: str, steps: int, share: float) -> float:
+    values = [float(e[key]) for e in episodes if e["end"] != "cut" and steps * (1 - share) < int(e["step"]) <= steps]
+    return float(np.mean(values)) if values else math.nan
+
+
+@pytest.mark.parametrize("name", SCRIPTS)
+def test_smoke_preset_runs_and_reports(name, smoke_root):
+    """The smoke preset finishes, prints the summary table and leaves the experiment's files."""
+    result, folder = smoke(name, smoke_root)
+    assert result.returncode == 0, result.stderr[-3000:]
+    for arm in SCRIPTS[name]["arms"]:
+        assert f"| {arm} |" in result.stdout
+    assert "wandb sync" in result.stdout
+    expected = ["config.json", "metrics.json", "summary.md", "curves.png", "reward_terms.png"]
+    expected += ["pareto.png"] if SCRIPTS[name]["front"] else []
+    for filename in expected:
+        assert (folder / filename).stat().st_size > 100, filename
+    for filename in (f for f in expected if f.endswith(".png")):
+        assert (folder / filename).read_bytes()[:8] == PNG
+    assert (folder / "pareto.png").exists() == SCRIPTS[name]["front"]
+    runs = sorted((folder / "runs").iterdir())
+    assert len(runs) == len(SCRIPTS[name]["arms"]) * len(SMOKE_SEEDS)
+    for run in runs:
+        assert json.loads((run / "status.json").read_text()) == {"status": "finished", "steps": SMOKE_STEPS}
+        assert len(list((run / "wandb").glob("offline-run-*/*.wandb"))) == 1
+        assert list((run / "tb").glob("events.out.tfevents.*"))
+
+
+@pytest.mark.parametrize("name", SCRIPTS)
+def test_smoke_episode_log_adds_up(name, smoke_root):
+    """Episodes tile the step axis exactly, and each return is the sum of its reward terms."""
+    _, folder = smoke(name, smoke_root)
+    for run in sorted((folder / "runs").iterdir()):
+        episodes = rows(run / "episodes.csv")
+        assert episodes, run.name
+        previous = 0
+        for episode in episodes:
+            assert int(episode["step"]) - previous == int(episode["length"])
+            previous = int(episode["step"])
+            terms = [float(v) for k, v in episode.items() if k.startswith("reward_")]
+            assert float(episode["return"]) == pytest.approx(sum(terms), rel=1e-6, abs=1e-6)
+        state = json.loads((run / "checkpoint" / "state.json").read_text())
+        assert previous + state["recorder"]["episode"]["length"] == SMOKE_STEPS
+        if name == "exp4_sac_vs_capql" and "-capql__" in run.name:
+            for episode in episodes:  # bh-dyn-v0's reward is the unit-weight scalarization of the vector
+                vector = sum(float(episode[f"objective_{i}"]) for i in range(3))
+                assert vector == pytest.approx(float(episode["return"]), rel=1e-4, abs=1e-3)
+
+
+@pytest.mark.parametrize("name", SCRIPTS)
+def test_smoke_losses_are_logged_from_the_libraries(name, smoke_root):
+    """Actor and critic losses every 100 steps once learning started, on one rising step counter."""
+    _, folder = smoke(name, smoke_root)
+    for run in sorted((folder / "runs").iterdir()):
+        losses = rows(run / "losses.csv")
+        steps = [int(r["step"]) for r in losses]
+        assert steps == list(range(steps[0], SMOKE_STEPS + 1, 100)), run.name
+        assert steps[0] <= 200  # learning starts at 64 (CAPQL) or 100 (SB3) in the smoke preset
+        for row in losses:
+            assert math.isfinite(float(row["critic_loss"])) and float(row["critic_loss"]) >= 0
+        assert any(row["actor_loss"] for row in losses)
+
+
+@pytest.mark.parametrize("name", SCRIPTS)
+def test_smoke_metrics_match_the_logs(name, smoke_root):
+    """metrics.json's final figures are those of the logged episodes in the final window."""
+    _, folder = smoke(name, smoke_root)
+    metrics = json.loads((folder / "metrics.json").read_text())
+    assert metrics["complete"] is True
+    assert metrics["steps_per_run"] == SMOKE_STEPS
+    for arm in SCRIPTS[name]["arms"]:
+        entry = metrics["arms"][arm]
+        per_seed = []
+        for run in run_dirs(folder, arm):
+            episodes = rows(run / "episodes.csv")
+            seed = run.name.split("__")[2]
+            recorded = entry["seeds"][seed]
+            length = final_window_mean(episodes, "length", SMOKE_STEPS, metrics["final_window"])
+            reward = final_window_mean(episodes, "return", SMOKE_STEPS, metrics["final_window"])
+            assert recorded["episode_length"] == pytest.approx(length)
+            assert recorded["episodic_reward"] == pytest.approx(reward)
+            per_seed.append(reward)
+        assert entry["summary"]["episodic_reward"]["mean"] == pytest.approx(np.mean(per_seed))
+        assert entry["summary"]["episodic_reward"]["std"] == pytest.approx(np.std(per_seed))
+
+
+@pytest.mark.parametrize("name", [n for n, s in SCRIPTS.items() if s["front"]])
+def test_smoke_fronts_share_axes(name, smoke_root):
+    """CAPQL is evaluated over its weights, SAC at one point, at every chunk's end, hypervolume from the points."""
+    from morl_baselines.common.performance_indicators import hypervolume
+
+    _, folder = smoke(name, smoke_root)
+    metrics = json.loads((folder / "metrics.json").read_text())
+    ref_point = np.array(metrics["ref_point"])
+    config = json.loads((folder / "config.json").read_text())["args"]
+    for arm, points_per_eval in (("capql", config["front"]["n_weights"]), ("sac", 1)):
+        for run in run_dirs(folder, arm):
+            evals, fronts = rows(run / "evals.csv"), rows(run / "fronts.csv")
+            assert [int(e["step"]) for e in evals] == list(range(SMOKE_CHUNK, SMOKE_STEPS + 1, SMOKE_CHUNK))
+            for evaluation in evals:
+                points = [p for p in fronts if p["step"] == evaluation["step"]]
+                assert len(points) == int(evaluation["points"]) == points_per_eval
+                front = [
+                    [float(p[f"objective_{i}"]) for i in range(len(ref_point))] for p in points if p["on_front"] == "1"
+                ]
+                assert int(evaluation["cardinality"]) == len(front)
+                assert float(evaluation["hypervolume"]) == pytest.approx(hypervolume(ref_point, front))
+                if arm == "capql":
+                    for p in points:
+                        assert sum(float(p[f"weight_{i}"]) for i in range(len(ref_point))) == pytest.approx(1.0)
+
+
+def test_smoke_tensorboard_has_the_panels(smoke_root):
+    """TensorBoard holds the four panels and the reward terms, one event per logged row."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    _, folder = smoke("exp4_sac_vs_capql", smoke_root)
+    for run in sorted((folder / "runs").iterdir()):
+        accumulator = EventAccumulator(str(run / "tb"))
+        accumulator.Reload()
+        tags = set(accumulator.Tags()["scalars"])
+        assert {"charts/avg_episodic_length", "charts/avg_episodic_return", "losses/actor_loss"} <= tags
+        assert {"losses/critic_loss", "rewards/forward", "rewards/robustness", "rewards/efficiency"} <= tags
+        complete = [int(e["step"]) for e in rows(run / "episodes.csv") if e["end"] != "cut"]
+        assert [event.step for event in accumulator.Scalars("charts/episodic_length")] == complete
+
+
+def test_runs_are_identical_on_one_or_two_workers(smoke_root, tmp_path):
+    """A run alone on one worker writes the same logs as beside others on two."""
+    _, folder = smoke("exp2_sac_reference", smoke_root)
+    result = run_script(
+        "exp2_sac_reference", "--preset", "smoke", "--output-dir", str(tmp_path), "--workers", "1",
+        "--arms", "without_reference", "--seeds", "1",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    alone = run_dirs(next(tmp_path.iterdir()), "without_reference")[0]
+    together = next(d for d in run_dirs(folder, "without_reference") if "__1__" in d.name)
+    for filename in ("episodes.csv", "losses.csv"):
+        assert (alone / filename).read_bytes() == (together / filename).read_bytes()
+
+
+def test_ray_backend_writes_the_same_logs(smoke_root, tmp_path):
+    """The grid on a local Ray cluster writes the same logs as on local worker processes."""
+    pytest.importorskip("ray")
+    _, folder = smoke("exp2_sac_reference", smoke_root)
+    result = run_script(
+        "exp2_sac_reference", "--preset", "smoke", "--output-dir", str(tmp_path), "--backend", "ray",
+        "--workers", "1", "--arms", "with_reference", "--seeds", "0",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    on_ray = run_dirs(next(tmp_path.iterdir()), "with_reference")[0]
+    local = next(d for d in run_dirs(folder, "with_reference") if "__0__" in d.name)
+    for filename in ("episodes.csv", "losses.csv"):
+        assert (on_ray / filename).read_bytes() == (local / filename).read_bytes()
+
+
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        (["--capql.learning-starts", "10", "--capql.batch-size", "32"], "capql.learning_starts (10) must be at least"),
+        (["--seeds", "1", "1"], "seeds must be distinct"),
+        (["--env-kwargs", "{not json"], "env_kwargs is not valid JSON"),
+        (["--env-kwargs", '{"no_such_option": 1}'], "no_such_option"),
+        (["--front.weights", "0.5,0.5"], "front.weights: '0.5,0.5' has 2 values"),
+        (["--front.n-weights", "100", "--front.episodes", "5"], "more than front.max_cost"),
+        (["--mo-env-id", "mo-humanoid-v4"], "cannot be evaluated on the vector objectives"),
+        (["--sac.ent-coef", "often"], "sac.ent_coef must be"),
+        (["--budget.chunks", "0"], "budget.chunks must be a positive integer"),
+        (["--resume", "/nonexistent/experiment"], "no experiment there"),
+    ],
+)
+def test_bad_options_are_named(arguments, message, capsys, tmp_path):
+    """A bad option ends with status 2 and a message that names it, before any run starts."""
+    module = load_script("exp4_sac_vs_capql")
+    from harness.cli import main
+
+    status = main(
+        module.Args, module.PRESETS, module.build, ["--preset", "smoke", "--output-dir", str(tmp_path), *arguments]
+    )
+    assert status == 2
+    assert message in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
+def test_resume_refuses_a_changed_configuration(smoke_root, capsys):
+    """--resume continues the saved configuration and names the options that would change it."""
+    _, folder = smoke("exp4_sac_vs_capql", smoke_root)
+    module = load_script("exp4_sac_vs_capql")
+    from harness.cli import main
+
+    status = main(module.Args, module.PRESETS, module.build, ["--resume", str(folder), "--sac.batch-size", "64"])
+    assert status == 2
+    assert "sac.batch_size (saved 32, given 64)" in capsys.readouterr().err
+
+
+def test_paper_presets_are_the_papers_settings():
+    """The paper preset: SB3's SAC defaults but learning_starts, the paper's TD3 and CAPQL, 40 x 50k steps."""
+    from morl_baselines.multi_policy.capql.capql import CAPQL
+    from stable_baselines3 import SAC, TD3
+
+    exp1, exp4 = (
+        load_script("exp1_td3_action_noise").PRESETS["paper"],
+        load_script("exp4_sac_vs_capql").PRESETS["paper"],
+    )
+    assert (exp4.budget.chunks, exp4.budget.chunk_steps) == (40, 50_000)
+    sac_defaults = inspect.signature(SAC.__init__).parameters
+    for key, value in vars(exp4.sac).items():
+        if key == "learning_starts":
+            assert value == 10_000
+        elif key == "net_arch":
+            assert value == (256, 256)  # SB3's default for SAC's MlpPolicy
+        else:
+            assert str(value) == str(sac_defaults[key].default), key
+    td3 = exp1.td3
+    assert (td3.learning_rate, td3.batch_size, td3.net_arch, td3.learning_starts) == (1e-3, 256, (400, 300), 10_000)
+    td3_defaults = inspect.signature(TD3.__init__).parameters
+    for key in ("buffer_size", "tau", "gamma", "train_freq", "gradient_steps", "policy_delay", "target_policy_noise"):
+        assert getattr(td3, key) == td3_defaults[key].default, key
+    capql = exp4.capql
+    assert (capql.gamma, capql.learning_starts, capql.batch_size, capql.alpha) == (0.99, 1000, 256, 0.005)
+    capql_defaults = inspect.signature(CAPQL.__init__).parameters
+    for key in ("learning_rate", "tau", "buffer_size", "num_q_nets", "gradient_updates"):
+        assert getattr(capql, key) == capql_defaults[key].default, key
+    assert exp1.exploration_sigma == exp1.actuator_sigma == 0.1
+
+
+def test_rl_zoo3_files_hold_the_paper_presets():
+    """The shipped rl-zoo3 hyperparameters are the paper presets' values."""
+    exp1, exp4 = (
+        load_script("exp1_td3_action_noise").PRESETS["paper"],
+        load_script("exp4_sac_vs_capql").PRESETS["paper"],
+    )
+    folder = ROOT / "bh_dyn_env" / "hyperparams"
+    sac, td3 = (yaml.safe_load((folder / f"{algo}.yml").read_text()) for algo in ("sac", "td3"))
+    total = exp4.budget.chunks * exp4.budget.chunk_steps
+    for env_id in ("bh-dyn-v0", "humanoid-lipm-v0", "Humanoid-v4"):
+        assert sac[env_id] == {"n_timesteps": total, "policy": "MlpPolicy", "learning_starts": exp4.sac.learning_starts}
+        hyper = td3[env_id]
+        assert (hyper["learning_rate"], hyper["batch_size"], hyper["learning_starts"]) == (
+            exp1.td3.learning_rate, exp1.td3.batch_size, exp1.td3.learning_starts
+        )  # fmt: skip
+        assert hyper["policy_kwargs"] == f"dict(net_arch={list(exp1.td3.net_arch)})"
+        assert (hyper["noise_type"], hyper["noise_std"], hyper["n_timesteps"]) == (
+            "normal",
+            exp1.exploration_sigma,
+            total,
+        )
+
+
+def test_rl_zoo3_trains_with_the_shipped_file(tmp_path):
+    """rl-zoo3 trains SAC on bh-dyn-v0 from the package's file, as benchmarks/README.md shows."""
+    from importlib.resources import files
+
+    conf = files("bh_dyn_env") / "hyperparams" / "sac.yml"
+    command = [
+        sys.executable, "-m", "rl_zoo3.train", "--algo", "sac", "--env", "bh-dyn-v0", "--gym-packages", "bh_dyn_env",
+        "--conf-file", str(conf), "-n", "150", "--hyperparams", "learning_starts:100", "batch_size:16",
+        "--eval-freq", "-1", "--save-freq", "-1", "-f", str(tmp_path), "--seed", "0", "--device", "cpu",
+    ]  # fmt: skip
+    result = subprocess.run(command, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "learning_starts" in result.stdout and "Saving to" in result.stdout
+    from stable_baselines3 import SAC
+
+    (saved,) = (tmp_path / "sac").glob("bh-dyn-v0_*/bh-dyn-v0.zip")
+    model = SAC.load(saved, device="cpu")
+    assert (model.learning_starts, model.batch_size, model.num_timesteps) == (100, 16, 150)  # the overrides
+    assert model.buffer_size == 1_000_000 and model.learning_rate == 3e-4  # the file's SB3 defaults

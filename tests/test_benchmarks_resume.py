@@ -1,0 +1,166 @@
+"""Long runs behave: Ctrl-C keeps a checkpoint at the step reached, a killed run resumes from its
+last chunk, and the resumed logs have no lost or duplicated steps; final evaluations plug in."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCHMARKS = ROOT / "benchmarks"
+SCRIPT = BENCHMARKS / "exp4_sac_vs_capql.py"
+CHUNKS, CHUNK_STEPS = 3, 500
+TOTAL = CHUNKS * CHUNK_STEPS
+ARMS = ("sac", "capql")
+
+
+def start(*args: str) -> subprocess.Popen:
+    """The script in its own process group, so that signals reach it and its workers as from a terminal."""
+    env = {**os.environ, "MUJOCO_GL": "egl", "WANDB_SILENT": "true"}
+    command = [sys.executable, str(SCRIPT), *args]
+    return subprocess.Popen(
+        command, cwd=ROOT, env=env, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
+
+
+def read(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except (FileNotFoundError, json.JSONDecodeError):
+        return {}
+
+
+def run_dir(folder: Path, arm: str) -> Path:
+    return next(d for d in (folder / "runs").iterdir() if f"-{arm}__" in d.name)
+
+
+def wait_for(condition, process: subprocess.Popen, timeout: float = 400) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if process.poll() is not None:
+            pytest.fail(f"the script ended early:\n{process.stdout.read()[-3000:]}")
+        if time.monotonic() > deadline:
+            pytest.fail("the run did not reach the point to interrupt it")
+        time.sleep(0.1)
+
+
+def steps(folder: Path, arm: str, name: str) -> int:
+    """Steps in the run's progress file, or of its checkpoint."""
+    try:
+        directory = run_dir(folder, arm)
+    except (StopIteration, FileNotFoundError):
+        return 0
+    path = directory / ("progress.json" if name == "progress" else "checkpoint/state.json")
+    return int(read(path).get("steps", 0))
+
+
+def logged_beyond(folder: Path, arm: str) -> bool:
+    """Whether the run's episode log on disk has rows past its checkpoint."""
+    checkpoint = steps(folder, arm, "checkpoint")
+    return any(int(row["step"]) > checkpoint for row in rows(run_dir(folder, arm) / "episodes.csv")[-5:])
+
+
+def rows(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as file:
+        return list(csv.DictReader(file))
+
+
+def test_interrupted_and_killed_runs_resume_without_lost_or_duplicated_steps(tmp_path):
+    """Ctrl-C, resume, SIGKILL, resume: every step is logged exactly once, in CSV and TensorBoard."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    budget = ["--budget.chunks", str(CHUNKS), "--budget.chunk-steps", str(CHUNK_STEPS)]
+    process = start("--preset", "smoke", "--output-dir", str(tmp_path), "--seeds", "0", *budget)
+    folder = lambda: next(tmp_path.iterdir(), tmp_path)  # noqa: E731
+    wait_for(lambda: all(steps(folder(), arm, "progress") >= 200 for arm in ARMS), process)
+    os.killpg(process.pid, signal.SIGINT)
+    output, _ = process.communicate(timeout=300)
+    assert process.returncode == 130, output[-3000:]
+    assert "--resume" in output and "| sac |" in output  # the report of what is done, and how to go on
+    experiment = folder()
+    for arm in ARMS:
+        # A stop checkpoints at the very step reached, mid-chunk.
+        assert json.loads((run_dir(experiment, arm) / "status.json").read_text())["status"] == "stopped"
+        assert 200 <= steps(experiment, arm, "checkpoint") < TOTAL
+
+    process = start("--resume", str(experiment))
+    target = "capql"  # killed after a chunk's checkpoint, with rows logged beyond it
+    wait_for(
+        lambda: steps(experiment, target, "checkpoint") >= CHUNK_STEPS and logged_beyond(experiment, target), process
+    )
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait(timeout=60)
+    assert steps(experiment, target, "checkpoint") < TOTAL
+
+    process = start("--resume", str(experiment))
+    output, _ = process.communicate(timeout=600)
+    assert process.returncode == 0, output[-3000:]
+    for arm in ARMS:
+        directory = run_dir(experiment, arm)
+        assert json.loads((directory / "status.json").read_text()) == {"status": "finished", "steps": TOTAL}
+        episodes = rows(directory / "episodes.csv")
+        previous = 0
+        for episode in episodes:
+            assert int(episode["step"]) - previous == int(episode["length"]), (arm, episode)
+            previous = int(episode["step"])
+        partial = json.loads((directory / "checkpoint" / "state.json").read_text())["recorder"]["episode"]["length"]
+        assert previous + partial == TOTAL
+        assert sum(e["end"] == "cut" for e in episodes) >= 1  # the episode in progress at a resume
+        loss_steps = [int(r["step"]) for r in rows(directory / "losses.csv")]
+        assert loss_steps == list(range(loss_steps[0], TOTAL + 1, 100))
+        eval_steps = [int(r["step"]) for r in rows(directory / "evals.csv")]
+        assert eval_steps == list(range(CHUNK_STEPS, TOTAL + 1, CHUNK_STEPS))
+        accumulator = EventAccumulator(str(directory / "tb"))
+        accumulator.Reload()
+        complete = [int(e["step"]) for e in episodes if e["end"] != "cut"]
+        assert [e.step for e in accumulator.Scalars("charts/episodic_length")] == complete
+        assert [e.step for e in accumulator.Scalars("losses/critic_loss")] == loss_steps
+        assert [e.step for e in accumulator.Scalars("eval/hypervolume")] == eval_steps
+        assert len(list((directory / "wandb").glob("offline-run-*"))) == 1  # the replayed one
+    timing = json.loads((run_dir(experiment, target) / "timing.json").read_text())
+    assert timing["sessions"] == 3 and timing["steps"] == TOTAL
+    metrics = json.loads((experiment / "metrics.json").read_text())
+    assert metrics["complete"] and metrics["arms"]["capql"]["seeds"]["0"]["steps"] == TOTAL
+
+
+def probe_evaluation(policy) -> dict[str, float]:
+    """A final evaluation: the steps trained and the first action of the policy on a zero observation."""
+    import numpy as np
+
+    obs = np.zeros(policy.model.observation_space.shape, dtype=np.float32)
+    action = policy.model.predict(obs, deterministic=True)[0]
+    return {"steps": policy.steps, "action_0": float(action[0]), "seed": policy.seed}
+
+
+def test_final_evaluations_plug_in(tmp_path):
+    """A final evaluation gets each trained policy; its metrics reach final.json, metrics.json and the table."""
+    sys.path.insert(0, str(BENCHMARKS))
+    try:
+        import exp2_sac_reference as exp2
+        from harness.config import parse
+        from harness.report import write_report
+        from harness.run import run_job
+
+        args = parse(exp2.Args, exp2.PRESETS, ["--preset", "smoke", "--seeds", "3", "--arms", "with_reference"])
+        base = exp2.build(args, tmp_path / "experiment", 1)
+        experiment = dataclasses.replace(base, chunks=1, final_evaluations={"probe": probe_evaluation})
+        result = run_job(experiment, "with_reference", 3)
+        report = write_report(experiment)
+    finally:
+        sys.path.remove(str(BENCHMARKS))
+    assert result["status"] == "finished" and result["steps"] == 150
+    final = json.loads((experiment.run_dir(experiment.arms[0], 3) / "final.json").read_text())
+    assert final["probe"]["steps"] == 150 and final["probe"]["seed"] == 3
+    assert -1.0 <= final["probe"]["action_0"] <= 1.0
+    summary = report.metrics["arms"]["with_reference"]["summary"]["final"]
+    assert summary["probe.steps"] == {"mean": 150.0, "std": 0.0, "n": 1}
+    assert "probe.action_0" in report.table
