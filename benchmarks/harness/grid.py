@@ -42,7 +42,9 @@ def run_grid(
             return runner.wait(handles, bars.refresh)
         except KeyboardInterrupt:
             stop_file.touch()
-            print("\nStopping: each run checkpoints after its current step (Ctrl-C again to abandon them) ...")
+            print(
+                "\nStopping: each run checkpoints after its current step (Ctrl-C again to abandon them) ...", flush=True
+            )
             try:
                 return runner.wait(handles, bars.refresh)
             except KeyboardInterrupt:
@@ -182,7 +184,8 @@ class _Progress:
         if self._lines and time.monotonic() - self._last_line > 60:
             self._last_line = time.monotonic()
             total = self._experiment.total_steps
-            print("progress: " + ", ".join(f"{n} {s}/{total}" for n, s in zip(self._names, steps, strict=True)))
+            line = ", ".join(f"{n} {s}/{total}" for n, s in zip(self._names, steps, strict=True))
+            print(f"progress: {line}", flush=True)
 
     def close(self) -> None:
         for bar in self._bars:

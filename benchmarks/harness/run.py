@@ -137,8 +137,8 @@ class _Session:
             experiment.directory / STOP_FILE, progress, experiment.total_steps, self.logger.flush
         )
         self._env = EpisodeRecorder(env, self.logger.episode, self._heartbeat)
-        reward_dim = len(front.ref_point) if front else 1
-        ref_point = np.asarray(front.ref_point if front else np.zeros(reward_dim), dtype=float)
+        # CAPQL's train() only records a reference point: evaluating is the harness's business.
+        ref_point = np.asarray(front.ref_point if front else (0.0,), dtype=float)
         self._trainer = make_trainer(arm, self._env, seed, self.logger.losses, experiment.total_steps, ref_point)
         if checkpoint:
             self._trainer.load(checkpoint[0], state["trainer"], seed + self._state["steps"])
