@@ -52,6 +52,8 @@ _MARKER = re.compile(r"^%\s*test:\s*(\S+)\s*$")
 # Programs whose first argument is a subcommand with its own --help.
 SUBCOMMANDS = {"wandb", "git", "tensorboard"}
 SHELL_BUILTINS = {"cd", ".", "source", "export", "mkdir", "ls", "cat", "echo", "rm", "cp"}
+# Programs of an optional extra that the README's install line leaves out; CI installs them.
+OPTIONAL_PROGRAMS = {"sphinx-build": "docs"}
 
 
 @dataclass(frozen=True)
@@ -157,6 +159,8 @@ def check_cli(command: str, cwd: Path) -> None:
                 help_cmd, rest = [sys.executable, str(script), "--help"], words[2:]
         else:
             path = shutil.which(program, path=_path())
+            if path is None and program in OPTIONAL_PROGRAMS:
+                pytest.skip(f"{program} is not installed: pip install -e '.[{OPTIONAL_PROGRAMS[program]}]'")
             assert path is not None, f"{command!r}: no program {program}"
             sub = [words[1]] if program in SUBCOMMANDS and len(words) > 1 else []
             help_cmd, rest = [path, *sub, "--help"], words[1 + len(sub) :]
@@ -186,16 +190,23 @@ def _path() -> str:
     return os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])
 
 
+def _settings(cwd: Path) -> dict[str, str]:
+    """What examples run with: headless rendering, plots to files, offline W&B in ``cwd``."""
+    return {
+        "PATH": _path(),
+        "MUJOCO_GL": "egl",
+        "MPLBACKEND": "Agg",
+        "WANDB_MODE": "offline",
+        "WANDB_SILENT": "true",
+        "WANDB_DIR": str(cwd),
+    }
+
+
 def _environment(cwd: Path) -> dict[str, str]:
-    env = dict(os.environ)
-    env.update(
-        PATH=_path(),
-        MUJOCO_GL="egl",
-        MPLBACKEND="Agg",
-        WANDB_MODE="offline",
-        WANDB_SILENT="true",
-        WANDB_DIR=str(cwd),
-    )
+    """The environment of a command: this process's, with the settings, and without the
+    address of a W&B service that an in-process run may have started (it is not the command's)."""
+    env = {key: value for key, value in os.environ.items() if key != "WANDB_SERVICE"}
+    env.update(_settings(cwd))
     return env
 
 
@@ -250,9 +261,10 @@ def run_blocks(blocks: list[Block], cwd: Path, namespace: dict | None = None) ->
 def docs_environment(monkeypatch, tmp_path):
     """The environment examples run in: headless rendering, offline W&B, a fresh folder."""
     cwd = workdir(tmp_path)
-    for name, value in _environment(cwd).items():
+    for name, value in _settings(cwd).items():
         monkeypatch.setenv(name, value)
     _reset_wandb()
+    monkeypatch.delenv("WANDB_SERVICE", raising=False)
     yield cwd
     _reset_wandb()
 
