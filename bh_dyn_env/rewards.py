@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
 EFFICIENCY_FORMS = ("bounded", "paper")
@@ -23,12 +22,12 @@ def objective_vector(info: dict) -> np.ndarray:
     return vector
 
 
-def mechanical_power(data: mujoco.MjData) -> float:
-    """Total absolute actuator power ``sum_i |tau_i qdot_i|`` (W).
+def mechanical_power(qfrc_actuator: np.ndarray, qvel: np.ndarray) -> float:
+    """Total absolute actuator power ``sum_i |tau_i qdot_i|`` (W), from MjData's fields of those names.
 
     ``qfrc_actuator`` is zero on unactuated dofs (the free joint), so all dofs are summed.
     """
-    return float(abs(data.qfrc_actuator).dot(abs(data.qvel)))
+    return float(abs(qfrc_actuator).dot(abs(qvel)))
 
 
 @dataclass(frozen=True, slots=True)

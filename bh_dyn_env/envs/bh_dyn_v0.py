@@ -338,6 +338,10 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         self._com = [0.0, 0.0, 0.0]
 
         self._obs_views = self._observation_views()
+        # Each MjData attribute access builds a new array; these views are bound once (MjData's
+        # buffers never move) because the step reads them every time.
+        d = self.data
+        self._qpos, self._qvel, self._ctrl, self._qfrc_actuator = d.qpos, d.qvel, d.ctrl, d.qfrc_actuator
         self.observation_structure = {
             "skipped_qpos": 2 * exclude_current_positions_from_observation,
             "qpos": model.nq - 2 * exclude_current_positions_from_observation,
@@ -365,8 +369,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         simulation (time included) to ``qpos0``. A clock behind the step count reveals that
         reset, and the episode counts as unhealthy from then on.
         """
-        d = self.data
-        return self._min_z < d.qpos[2] < self._max_z and d.time > (self._step_index - 0.5) * self._dt
+        return self._min_z < self._qpos[2] < self._max_z and self.data.time > (self._step_index - 0.5) * self._dt
 
     def _observation_views(self) -> list[np.ndarray]:
         """Views of the observed MjData fields; MjData's buffers never move, so they stay live."""
@@ -402,7 +405,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     def step(self, action):
         action = self._check_action(action)
         d = self.data
-        np.minimum(np.maximum(action, self._ctrl_low), self._ctrl_high, out=d.ctrl)
+        np.minimum(np.maximum(action, self._ctrl_low), self._ctrl_high, out=self._ctrl)
         mujoco.mj_step(self.model, d, nstep=self.frame_skip)
         if self._include_cfrc_ext_in_observation:
             # cfrc_ext is filled by the RNE post-constraint pass only (MuJoCo >= 2.0).
@@ -434,7 +437,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     def _get_rew(
         self, displacement: tuple[float, float, float], measured: np.ndarray, healthy: bool
     ) -> tuple[float, dict[str, float | np.ndarray]]:
-        d, dt = self.data, self._dt
+        dt = self._dt
         w_forward, w_survive, w_robust, w_com, w_feet, w_joint, w_ctrl = self._reward_weights
         dx, dy, dz = displacement
         fx, fy, fz = self._forward
@@ -443,9 +446,9 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         tracking_error = self._tracker.errors(measured, self._step_index)
         com_error, feet_error, joint_error = tracking_error.tolist()
         robustness_reward = -0.5 * w_robust * (w_com * com_error + w_feet * feet_error + w_joint * joint_error)
-        power = mechanical_power(d)
+        power = mechanical_power(self._qfrc_actuator, self._qvel)
         efficiency = self._efficiency(dx, dy, power)
-        ctrl_reward = -w_ctrl * float(d.ctrl.dot(d.ctrl))
+        ctrl_reward = -w_ctrl * float(self._ctrl.dot(self._ctrl))
         reward = forward_reward + healthy_reward + robustness_reward + efficiency + ctrl_reward
         reward_info = {
             "reward_forward": forward_reward,
@@ -459,7 +462,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         return reward, reward_info
 
     def _get_info(self, measured: np.ndarray) -> dict[str, float | np.ndarray]:
-        x, y = self.data.qpos[:2].tolist()
+        x, y = self._qpos[:2].tolist()
         return {"x_position": x, "y_position": y, "com": measured[0:3], **self._tracker.targets(self._step_index)}
 
     def reset_model(self) -> np.ndarray:
