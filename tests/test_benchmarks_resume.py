@@ -78,6 +78,7 @@ def test_interrupted_and_killed_runs_resume_without_lost_or_duplicated_steps(tmp
     """Ctrl-C, resume, SIGKILL, resume: every step is logged exactly once, in CSV and TensorBoard."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
+    began = time.monotonic()
     budget = ["--budget.chunks", str(CHUNKS), "--budget.chunk-steps", str(CHUNK_STEPS)]
     process = start("--preset", "smoke", "--output-dir", str(tmp_path), "--seeds", "0", *budget)
     folder = lambda: next(tmp_path.iterdir(), tmp_path)  # noqa: E731
@@ -128,6 +129,8 @@ def test_interrupted_and_killed_runs_resume_without_lost_or_duplicated_steps(tmp
         assert len(list((directory / "wandb").glob("offline-run-*"))) == 1  # the replayed one
     timing = json.loads((run_dir(experiment, target) / "timing.json").read_text())
     assert timing["sessions"] == 3 and timing["steps"] == TOTAL
+    # Wall time adds up the sessions: more than the training, less than the test took.
+    assert timing["train_seconds"] < timing["wall_seconds"] < time.monotonic() - began
     metrics = json.loads((experiment / "metrics.json").read_text())
     assert metrics["complete"] and metrics["arms"]["capql"]["seeds"]["0"]["steps"] == TOTAL
 

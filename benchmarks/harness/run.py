@@ -123,6 +123,7 @@ class _Session:
             "sessions": int(state.get("sessions", 0)) + 1,
             "wandb_id": state.get("wandb_id") or uuid.uuid4().hex[:12],
         }
+        self._earlier_wall = self._state["wall_seconds"]  # of the sessions before this one
         self._started = time.perf_counter()
         torch.set_num_threads(experiment.torch_threads)
         write_json(self._dir / "status.json", {"status": "running", "steps": self._state["steps"]})
@@ -222,7 +223,7 @@ class _Session:
         self._write_timing()
 
     def _wall_seconds(self) -> float:
-        return self._state["wall_seconds"] + time.perf_counter() - self._started
+        return self._earlier_wall + time.perf_counter() - self._started
 
     def _final_evaluations(self) -> None:
         arm = self._arm
