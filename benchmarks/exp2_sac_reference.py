@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Literal
 
 from harness.cli import experiment_from_args, main
-from harness.config import Budget, ExperimentArgs, SACConfig
+from harness.config import Budget, ExperimentArgs, RobustnessConfig, SACConfig
 from harness.spec import ArmSpec, Experiment
 
 ARM_REFERENCE = {"with_reference": True, "without_reference": False}
@@ -37,6 +37,8 @@ class Args(ExperimentArgs):
     arms: tuple[Literal["with_reference", "without_reference"], ...] = ("with_reference", "without_reference")
     """Arms to run, in legend order."""
     sac: SACConfig = field(default_factory=SACConfig)
+    robustness: RobustnessConfig = field(default_factory=RobustnessConfig)
+    """Robustness and cost of transport of the final policies, under bh_dyn_env.evaluation's perturbations."""
 
     def check(self) -> None:
         super().check()
@@ -45,16 +47,23 @@ class Args(ExperimentArgs):
         if "use_reference" in self.parsed_env_kwargs():
             raise ValueError("env_kwargs must not set use_reference: the arms set it")
         self.sac.check()
+        self.robustness.check(self.env_id)
 
 
 PRESETS = {
     "paper": Args(),
-    "short": Args(preset="short", seeds=(0, 1), budget=Budget(chunks=6, chunk_steps=10_000)),
+    "short": Args(
+        preset="short",
+        seeds=(0, 1),
+        budget=Budget(chunks=6, chunk_steps=10_000),
+        robustness=RobustnessConfig(episodes=3),
+    ),
     "smoke": Args(
         preset="smoke",
         seeds=(0, 1),
         budget=Budget(chunks=2, chunk_steps=150),
         sac=SACConfig(learning_starts=100, batch_size=32, net_arch=(32, 32)),
+        robustness=RobustnessConfig(conditions=("nominal", "push_0.6"), episodes=1, max_steps=50),
     ),
 }
 
@@ -79,8 +88,7 @@ def build(args: Args, directory: Path, stamp: int) -> Experiment:
         stamp,
         title=f"Exp. 2: SAC on {args.env_id} with and without the reference trajectory",
         arms=arms,
-        # The per-arm evaluations of the final policies plug in here (name -> FinalEvaluation).
-        final_evaluations={},
+        final_evaluations=args.robustness.evaluations(),
     )
 
 

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Literal
 
 from harness.cli import experiment_from_args, main
-from harness.config import Budget, CAPQLConfig, ExperimentArgs, FrontConfig, SACConfig
+from harness.config import Budget, CAPQLConfig, ExperimentArgs, FrontConfig, RobustnessConfig, SACConfig
 from harness.spec import ArmSpec, Experiment
 
 
@@ -40,6 +40,8 @@ class Args(ExperimentArgs):
     arms: tuple[Literal["sac", "capql"], ...] = ("sac", "capql")
     """Arms to run, in legend order."""
     sac: SACConfig = field(default_factory=SACConfig)
+    robustness: RobustnessConfig = field(default_factory=RobustnessConfig)
+    """Robustness and cost of transport of the final policies, under bh_dyn_env.evaluation's perturbations."""
     capql: CAPQLConfig = field(default_factory=CAPQLConfig)
     front: FrontConfig = field(default_factory=FrontConfig)
 
@@ -48,6 +50,7 @@ class Args(ExperimentArgs):
         if not self.arms or len(set(self.arms)) != len(self.arms):
             raise ValueError(f"arms must name distinct arms, got {self.arms}")
         self.sac.check()
+        self.robustness.check(self.env_id)
         self.capql.check()
 
 
@@ -58,6 +61,7 @@ PRESETS = {
         seeds=(0, 1),
         budget=Budget(chunks=5, chunk_steps=10_000),
         front=FrontConfig(n_weights=10, episodes=1),
+        robustness=RobustnessConfig(episodes=3),
     ),
     "smoke": Args(
         preset="smoke",
@@ -66,6 +70,7 @@ PRESETS = {
         sac=SACConfig(learning_starts=100, batch_size=32, net_arch=(32, 32)),
         capql=CAPQLConfig(learning_starts=64, batch_size=32, net_arch=(32, 32)),
         front=FrontConfig(n_weights=3, episodes=1, max_episode_steps=50),
+        robustness=RobustnessConfig(conditions=("nominal", "push_0.6"), episodes=1, max_steps=50),
     ),
 }
 
@@ -101,8 +106,7 @@ def build(args: Args, directory: Path, stamp: int) -> Experiment:
         arms=[arms[name] for name in args.arms],
         front=args.front,
         vector_env_id=args.mo_env_id,
-        # The per-arm evaluations of the final policies plug in here (name -> FinalEvaluation).
-        final_evaluations={},
+        final_evaluations=args.robustness.evaluations(),
     )
 
 

@@ -226,6 +226,28 @@ def test_ray_backend_writes_the_same_logs(smoke_root, tmp_path):
         assert (on_ray / filename).read_bytes() == (local / filename).read_bytes()
 
 
+@pytest.mark.parametrize("name", ["exp2_sac_reference", "exp4_sac_vs_capql"])
+def test_smoke_final_policies_are_evaluated_for_robustness(name, smoke_root):
+    """Exp. 2 and 4 measure each final policy under perturbations: per-run report, metrics, plot."""
+    _, folder = smoke(name, smoke_root)
+    metrics = json.loads((folder / "metrics.json").read_text())
+    for arm in SCRIPTS[name]["arms"]:
+        for seed in SMOKE_SEEDS:
+            run = next((folder / "runs").glob(f"*-{arm}__{seed}__*"))
+            report = json.loads((run / "robustness.json").read_text())
+            assert set(report["conditions"]) == {"nominal", "push_0.6"}  # the smoke preset's
+            nominal = report["conditions"]["nominal"]["summary"]
+            final = json.loads((run / "final.json").read_text())["robustness"]
+            assert final["nominal_survival"] == nominal["survival_rate"]
+            assert final["nominal_speed"] == pytest.approx(nominal["speed"])
+            assert final["worst_survival"] == report["conditions"]["push_0.6"]["summary"]["survival_rate"]
+            assert (run / "robustness.png").read_bytes().startswith(PNG)
+        summary = metrics["arms"][arm]["summary"]["final"]
+        assert summary["robustness.nominal_survival"]["n"] == len(SMOKE_SEEDS)
+    assert (folder / "robustness.png").read_bytes().startswith(PNG)
+    assert "robustness.perturbed_survival" in (folder / "summary.md").read_text()
+
+
 @pytest.mark.parametrize(
     ("arguments", "message"),
     [
@@ -239,6 +261,8 @@ def test_ray_backend_writes_the_same_logs(smoke_root, tmp_path):
         (["--sac.ent-coef", "often"], "sac.ent_coef must be"),
         (["--budget.chunks", "0"], "budget.chunks must be a positive integer"),
         (["--resume", "/nonexistent/experiment"], "no experiment there"),
+        (["--robustness.conditions", "earthquake"], "robustness.conditions: earthquake not available"),
+        (["--robustness.episodes", "0"], "robustness.episodes must be a positive integer"),
     ],
 )
 def test_bad_options_are_named(arguments, message, capsys, tmp_path):

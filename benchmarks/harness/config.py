@@ -211,6 +211,37 @@ class FrontConfig:
 
 
 @dataclass
+class RobustnessConfig:
+    """Robustness and cost of transport of the final policies (bh_dyn_env.evaluation), per arm and seed."""
+
+    enabled: bool = True
+    """Evaluate the final policies under perturbations after training."""
+    conditions: tuple[str, ...] = ()
+    """Conditions of bh_dyn_env.evaluation.default_conditions to run; empty: all of them."""
+    episodes: int = 5
+    """Episodes per condition (reset seeds 0..episodes-1, the same for every policy)."""
+    max_steps: int = 1000
+    """Evaluation episodes end here; reaching it counts as survival."""
+
+    def check(self, env_id: str) -> None:
+        from bh_dyn_env.evaluation import default_conditions
+
+        _positive_int("robustness.episodes", self.episodes)
+        _positive_int("robustness.max_steps", self.max_steps)
+        unknown = set(self.conditions) - {c.name for c in default_conditions(env_id)}
+        if unknown:
+            raise ValueError(f"robustness.conditions: {', '.join(sorted(unknown))} not available for {env_id}")
+
+    def evaluations(self) -> dict[str, Any]:
+        """The final evaluations these options ask for (none when disabled)."""
+        from harness.robustness import RobustnessEvaluation
+
+        if not self.enabled:
+            return {}
+        return {"robustness": RobustnessEvaluation(self.conditions, self.episodes, self.max_steps)}
+
+
+@dataclass
 class ExperimentArgs:
     """Options every experiment script has."""
 

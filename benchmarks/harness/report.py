@@ -27,6 +27,7 @@ import numpy as np
 
 from harness.envs import AVERAGED_INFO
 from harness.logger import EPISODES_CSV, EVALS_CSV, FRONTS_CSV, LOSSES_CSV, rows_of
+from harness.robustness import plot_robustness
 from harness.run import read_json
 from harness.spec import ArmSpec, Experiment
 
@@ -301,6 +302,9 @@ def plot_all(experiment: Experiment, runs: Mapping[str, list[RunData]]) -> list[
     files = [plot_curves(experiment, runs), plot_terms(experiment, runs)]
     if experiment.front is not None and any(r.evals for arm_runs in runs.values() for r in arm_runs):
         files.append(plot_pareto(experiment, runs))
+    robustness = plot_robustness(experiment, _pyplot())
+    if robustness is not None:
+        files.append(robustness)
     return files
 
 

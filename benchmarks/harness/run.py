@@ -10,6 +10,7 @@ checkpoint at that very step; a killed run resumes from its last chunk's checkpo
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import time
@@ -38,6 +39,11 @@ def write_json(path: Path, data: Any) -> None:
     temporary = path.with_name(f".{path.name}.tmp")
     temporary.write_text(json.dumps(data, indent=2))
     os.replace(temporary, path)
+
+
+def _finite_or_none(value: float) -> float | None:
+    value = float(value)
+    return value if math.isfinite(value) else None
 
 
 def read_json(path: Path) -> dict[str, Any] | None:
@@ -228,10 +234,11 @@ class _Session:
         arm = self._arm
         dim = len(self._experiment.front.ref_point) if arm.multi_objective and self._experiment.front else None
         weights = tuple([1.0 / dim] * dim) if dim else None
-        policy = TrainedPolicy(arm, self._seed, self._trainer.steps, self._trainer.model, weights)
+        policy = TrainedPolicy(arm, self._seed, self._trainer.steps, self._trainer.model, weights, self._dir)
         results: dict[str, Mapping[str, float]] = {}
         for name, evaluation in self._experiment.final_evaluations.items():
-            results[name] = {key: float(value) for key, value in evaluation(policy).items()}
+            # An undefined figure (a cost of transport without progress) is null: JSON has no NaN.
+            results[name] = {key: _finite_or_none(value) for key, value in evaluation(policy).items()}
         write_json(self._dir / "final.json", results)
 
     def _write_status(self, status: str) -> None:

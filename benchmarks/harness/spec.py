@@ -97,6 +97,7 @@ class TrainedPolicy:
         model: An SB3 model (``predict``) or a morl-baselines agent (``eval(obs, w)``).
         weights: For a multi-objective agent, the preference to act with: uniform weights,
             the scalarization that matches the single-objective twin up to scale; else ``None``.
+        directory: The run's folder, where an evaluation may leave files of its own.
     """
 
     arm: ArmSpec
@@ -104,6 +105,7 @@ class TrainedPolicy:
     steps: int
     model: Any
     weights: tuple[float, ...] | None
+    directory: Path | None = None
 
 
 # A final evaluation runs once per arm and seed after training and returns named metrics;
