@@ -56,3 +56,17 @@ def test_memory_script_reports_growth(tmp_path):
     figures = json.loads(out.read_text())
     assert figures["steps"] == 6000 and len(figures["readings"]) == 2
     assert figures["readings"][-1]["rss_mb"] > 0
+
+
+def test_reference_accuracy_script():
+    """benchmarks/reference_accuracy.py reports each registered env's replay errors and margins."""
+    import bh_dyn_env
+
+    result = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "reference_accuracy.py")], capture_output=True, text=True, check=True
+    )
+    lines = [line for line in result.stdout.splitlines() if "max sole error" in line]
+    assert [line.split()[0] for line in lines] == list(bh_dyn_env.ENV_IDS)
+    for line in lines:
+        sole = float(line.split("max sole error ")[1].split()[0])
+        assert sole < 5e-3

@@ -1,0 +1,54 @@
+"""Accuracy of every registered environment's LIPM reference, replayed kinematically on its model.
+
+For each environment: the largest distance of a sole from its target and of the whole-body CoM
+from its target when base and joints are set from the reference, and the smallest margin of a
+tracked joint from its limits.
+
+    python benchmarks/reference_accuracy.py
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+import bh_dyn_env
+from bh_dyn_env.reference import generate_reference
+
+
+def accuracy(env_id: str) -> dict[str, float]:
+    """Replay errors (m) and joint-limit margin (deg) of ``env_id``'s freshly generated reference."""
+    base = gym.make(env_id, disable_env_checker=True).unwrapped
+    model, spec = base.model, base.biped_spec
+    reference = generate_reference(model, spec, base.gait, base.dt, use_cache=False)
+    data = mujoco.MjData(model)
+    sites = [model.site(name).id for name in spec.feet]
+    root = model.body(spec.root_body).id
+    sole = com = 0.0
+    for k in range(len(reference)):
+        data.qpos[:] = reference.qpos[k]
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        sole = max(sole, float(np.linalg.norm(data.site_xpos[sites] - reference.feet[k], axis=1).max()))
+        com = max(com, float(np.linalg.norm(data.subtree_com[root] - reference.com[k])))
+    joints = [model.joint(name) for name in spec.leg_joints]
+    angles = reference.qpos[:, [joint.qposadr[0] for joint in joints]]
+    low, high = np.array([joint.range for joint in joints]).reshape(-1, 2).T
+    margin = float(np.degrees(min((angles - low).min(), (high - angles).min())))
+    return {"samples": len(reference), "sole_error": sole, "com_error": com, "limit_margin_deg": margin}
+
+
+def main() -> dict[str, dict[str, float]]:
+    results = {}
+    for env_id in bh_dyn_env.ENV_IDS:
+        results[env_id] = r = accuracy(env_id)
+        errors = f"max sole error {r['sole_error']:.2e} m, max CoM error {r['com_error']:.2e} m"
+        print(
+            f"{env_id:20s} {r['samples']:4d} samples: {errors}, smallest joint-limit margin {r['limit_margin_deg']:.2f} deg"
+        )
+    return results
+
+
+if __name__ == "__main__":
+    main()
