@@ -44,9 +44,8 @@ def main() -> dict[str, dict[str, float]]:
     for env_id in bh_dyn_env.ENV_IDS:
         results[env_id] = r = accuracy(env_id)
         errors = f"max sole error {r['sole_error']:.2e} m, max CoM error {r['com_error']:.2e} m"
-        print(
-            f"{env_id:20s} {r['samples']:4d} samples: {errors}, smallest joint-limit margin {r['limit_margin_deg']:.2f} deg"
-        )
+        margin = f"smallest joint-limit margin {r['limit_margin_deg']:.2f} deg"
+        print(f"{env_id:20s} {r['samples']:4d} samples: {errors}, {margin}")
     return results
 
 
