@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Literal
 
 from harness.cli import experiment_from_args, main
-from harness.config import Budget, ExperimentArgs, TD3Config
+from harness.config import SHORT_LEARNING_STARTS, Budget, ExperimentArgs, TD3Config
 from harness.spec import ArmSpec, Experiment, WrapperSpec
 
 ACTION_NOISE = "bh_dyn_env.wrappers:ActionNoise"
@@ -55,7 +55,12 @@ class Args(ExperimentArgs):
 
 PRESETS = {
     "paper": Args(),
-    "short": Args(preset="short", seeds=(0, 1), budget=Budget(chunks=4, chunk_steps=10_000)),
+    "short": Args(
+        preset="short",
+        seeds=(0, 1),
+        budget=Budget(chunks=3, chunk_steps=10_000),
+        td3=TD3Config(learning_starts=SHORT_LEARNING_STARTS),
+    ),
     "smoke": Args(
         preset="smoke",
         seeds=(0, 1),

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Literal
 
 from harness.cli import experiment_from_args, main
-from harness.config import Budget, ExperimentArgs, RobustnessConfig, SACConfig
+from harness.config import SHORT_LEARNING_STARTS, Budget, ExperimentArgs, RobustnessConfig, SACConfig
 from harness.spec import ArmSpec, Experiment
 
 ARM_REFERENCE = {"with_reference": True, "without_reference": False}
@@ -55,7 +55,8 @@ PRESETS = {
     "short": Args(
         preset="short",
         seeds=(0, 1),
-        budget=Budget(chunks=6, chunk_steps=10_000),
+        budget=Budget(chunks=3, chunk_steps=10_000),
+        sac=SACConfig(learning_starts=SHORT_LEARNING_STARTS),
         robustness=RobustnessConfig(episodes=3),
     ),
     "smoke": Args(

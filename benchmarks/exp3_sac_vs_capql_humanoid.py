@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Literal
 
 from harness.cli import experiment_from_args, main
-from harness.config import Budget, CAPQLConfig, ExperimentArgs, FrontConfig, SACConfig
+from harness.config import SHORT_LEARNING_STARTS, Budget, CAPQLConfig, ExperimentArgs, FrontConfig, SACConfig
 from harness.spec import ArmSpec, Experiment
 
 
@@ -54,7 +54,8 @@ PRESETS = {
     "short": Args(
         preset="short",
         seeds=(0, 1),
-        budget=Budget(chunks=5, chunk_steps=10_000),
+        budget=Budget(chunks=3, chunk_steps=10_000),
+        sac=SACConfig(learning_starts=SHORT_LEARNING_STARTS),
         front=FrontConfig(n_weights=6, episodes=1),
     ),
     "smoke": Args(

@@ -25,6 +25,9 @@ from typing import Any, Literal, TypeVar
 import tyro
 
 Preset = Literal["smoke", "short", "paper"]
+# Random steps before the first update in the short presets: of their 30,000 steps the paper's
+# 10,000 would leave 20,000 to learn from; the paper preset keeps 10,000.
+SHORT_LEARNING_STARTS = 2_000
 Args = TypeVar("Args", bound="ExperimentArgs")
 
 # Options that change how a run executes or is reported, not what it computes: --resume may change them.
