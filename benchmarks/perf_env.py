@@ -8,6 +8,10 @@ the median of repeated runs, with min and max.
 
     python benchmarks/perf_env.py                 # full sizes (a few minutes on 2 cores)
     python benchmarks/perf_env.py --quick         # tiny sizes, a smoke check of the script
+    python benchmarks/perf_env.py --sections env  # only the env against its floor
+
+The package measured is the one ``import bh_dyn_env`` finds, so ``PYTHONPATH=<older checkout>
+python benchmarks/perf_env.py --sections env`` measures an older version with the same harness.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import textwrap
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import gymnasium as gym
 import mo_gymnasium as mo_gym
@@ -54,6 +59,8 @@ class Args:
     """SAC gradient updates timed per environment (after 256 warm-up steps)."""
     subprocess_repeats: int = 3
     """Fresh interpreters for the cold-start figures (reference, import + make, memory)."""
+    sections: tuple[Literal["env", "cold", "vector", "sac"], ...] = ("env", "cold", "vector", "sac")
+    """Measurements to run: env against its floor, cold starts, vector envs, SAC training."""
     quick: bool = False
     """Tiny sizes: checks that the script runs and prints every figure."""
     json_out: Path | None = None
@@ -277,7 +284,7 @@ def verdict(name: str, value: float) -> str:
     return f"{'meets' if ok else 'MISSES'} target {op} {bound}"
 
 
-def report(figures: dict, args: Args) -> None:
+def report_env(figures: dict, args: Args) -> None:
     print("\n== Environment steps/s against the physics floor (raw mj_step, same actions and states) ==")
     for env_id, r in figures["env"].items():
         print(f"{env_id:14s} unwrapped {fmt(r['unwrapped'])}   make {fmt(r['make'])}   floor {fmt(r['floor'])}")
@@ -288,6 +295,8 @@ def report(figures: dict, args: Args) -> None:
     ratio = figures["env"]["bh-dyn-v0"]["unwrapped / floor"]["median"]
     print(f"bh-dyn-v0 unwrapped / floor = {ratio:.3f}: {verdict('bh-dyn-v0 unwrapped / floor', ratio)}")
 
+
+def report_cold(figures: dict, args: Args) -> None:
     cold = figures["cold"]
     print("\n== Cold starts (fresh interpreters) ==")
     reference = cold["reference_30s_cold"]
@@ -302,11 +311,15 @@ def report(figures: dict, args: Args) -> None:
     print(f"one env, {args.steps} random steps, peak RSS: {fmt(rss, ' MB', 1)}: "
           f"{verdict('one env peak RSS (MB)', rss['median'])}")  # fmt: skip
 
+
+def report_vector(figures: dict, args: Args) -> None:
     vector = figures["vector"]
     print("\n== AsyncVectorEnv throughput, bh-dyn-v0 (total steps/s) ==")
     print(f"1 process {fmt(vector[1])}   2 processes {fmt(vector[2])}   "
           f"2/1 = {vector['2 / 1']:.2f}: {verdict('async 2 / 1 processes', vector['2 / 1'])}")  # fmt: skip
 
+
+def report_sac(figures: dict, args: Args) -> None:
     sac = figures["sac"]
     print(f"\n== SB3 SAC training steps/s, {args.sac_updates} updates, batch 256, 1 torch thread ==")
     for label in SAC_ARMS:
@@ -318,17 +331,23 @@ def report(figures: dict, args: Args) -> None:
     print(f"bh-dyn-v0 with a 347-dim observation / Humanoid-v5 = {sac['347-dim / Humanoid-v5']:.3f}")
 
 
+SECTIONS = {
+    "env": (env_throughput, report_env),
+    "cold": (cold_starts, report_cold),
+    "vector": (vector_throughput, report_vector),
+    "sac": (sac_throughput, report_sac),
+}
+
+
 def main(args: Args) -> dict:
     os.environ.setdefault("MUJOCO_GL", "egl")
     print(f"bh-dyn-env {bh_dyn_env.__version__}, MuJoCo {mujoco.__version__}, {os.cpu_count()} CPUs, "
           f"steps={args.steps}, repeats={args.repeats}")  # fmt: skip
-    figures = {
-        "env": env_throughput(args),
-        "cold": cold_starts(args),
-        "vector": vector_throughput(args),
-        "sac": sac_throughput(args),
-    }
-    report(figures, args)
+    figures = {}
+    for name in args.sections:
+        measure, report = SECTIONS[name]
+        figures[name] = measure(args)
+        report(figures, args)
     if args.json_out:
         args.json_out.write_text(json.dumps(figures, indent=2, default=str))
     return figures

@@ -70,3 +70,13 @@ def test_reference_accuracy_script():
     for line in lines:
         sole = float(line.split("max sole error ")[1].split()[0])
         assert sole < 5e-3
+
+
+def test_perf_script_runs_only_the_sections_asked_for(tmp_path):
+    """--sections env measures the env against its floor and nothing else."""
+    out = tmp_path / "perf.json"
+    cmd = [sys.executable, str(ROOT / "benchmarks" / "perf_env.py"), "--quick", "--sections", "env"]
+    result = subprocess.run([*cmd, "--json-out", str(out)], capture_output=True, text=True, check=True, timeout=600)
+    assert "unwrapped/floor" in result.stdout
+    assert "SB3 SAC" not in result.stdout and "Cold starts" not in result.stdout
+    assert list(json.loads(out.read_text())) == ["env"]
