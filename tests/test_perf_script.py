@@ -80,3 +80,12 @@ def test_perf_script_runs_only_the_sections_asked_for(tmp_path):
     assert "unwrapped/floor" in result.stdout
     assert "SB3 SAC" not in result.stdout and "Cold starts" not in result.stdout
     assert list(json.loads(out.read_text())) == ["env"]
+
+
+def test_action_noise_script_measures_the_applied_noise():
+    """benchmarks/action_noise_stats.py reads the noise from data.ctrl: its ratios are near 1."""
+    script = [sys.executable, str(ROOT / "benchmarks" / "action_noise_stats.py"), "--env-ids", "bh-dyn-v0"]
+    result = subprocess.run([*script, "--steps", "2000"], capture_output=True, text=True, check=True)
+    line = next(line for line in result.stdout.splitlines() if line.startswith("bh-dyn-v0"))
+    mean = float(line.rsplit("mean ", 1)[1])
+    assert 0.9 < mean < 1.1
