@@ -296,9 +296,13 @@ class RobustnessReport:
             values = [s[key] if s[key] is not None else math.nan for s in summaries]
             errors = [s.get(f"{key}_std") or 0.0 for s in summaries]
             ax.bar(range(len(names)), values, yerr=errors, color="tab:blue", capsize=3)
+            for x in np.flatnonzero(np.isnan(values)):  # no cost of transport below 5 cm of progress
+                ax.annotate("n/a", (x, 0), ha="center", va="bottom", fontsize=8)
             ax.set_xticks(range(len(names)), names, rotation=45, ha="right", fontsize=8)
             ax.set_title(label)
-        fig.suptitle(f"{self.policy} on {self.env_id}: {len(self.seeds)} seeds, up to {self.max_steps} steps")
+        axes[0, 0].set_ylim(0, 1.05)  # a rate: all-zero bars would otherwise get an arbitrary axis
+        seeds = f"{len(self.seeds)} seed{'s' if len(self.seeds) != 1 else ''}"
+        fig.suptitle(f"{self.policy} on {self.env_id}: {seeds}, up to {self.max_steps} steps")
         path = Path(path)
         fig.savefig(path, dpi=100)
         plt.close(fig)

@@ -108,6 +108,7 @@ def plot_robustness(experiment: Experiment, pyplot: Any) -> Path | None:
             ax.bar(x, mean, width, yerr=[mean - low, high - mean], capsize=2, label=arm.label, color=f"C{i}")
         ax.set_xticks(range(len(conditions)), conditions, rotation=45, ha="right", fontsize=8)
         ax.set_title(label)
+    axes[0].set_ylim(0, 1.05)  # a rate: all-zero bars would otherwise get an arbitrary axis
     axes[0].legend(fontsize=8)
     fig.suptitle(f"{experiment.title}: final policies under perturbations ({experiment.preset} preset)")
     path = experiment.directory / "robustness.png"
