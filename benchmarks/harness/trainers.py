@@ -20,6 +20,7 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3 import SAC, TD3
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.noise import NormalActionNoise
 
 from harness.config import parse_coefficient
@@ -76,6 +77,7 @@ class SB3Trainer(Trainer):
         self._model = self._algorithm(
             "MlpPolicy", env, seed=seed, device="cpu", verbose=0, **sb3_kwargs(arm, env, total_steps)
         )
+        self._model.set_logger(_silent_logger())
 
     @staticmethod
     def loss_names_for(algo: str) -> tuple[str, ...]:
@@ -107,8 +109,15 @@ class SB3Trainer(Trainer):
 
     def load(self, directory: Path, state: Mapping[str, Any], seed: int) -> None:
         self._model = self._algorithm.load(directory / "model.zip", env=self._env, device="cpu")
+        self._model.set_logger(_silent_logger())
         self._model.load_replay_buffer(directory / "replay_buffer.pkl")
         self._model.set_random_seed(seed)
+
+
+def _silent_logger() -> Logger:
+    """An SB3 logger with no outputs: the harness reads its values. Left to itself, every learn()
+    call would configure one that creates an empty /tmp/SB3-<time> folder."""
+    return Logger(folder=None, output_formats=[])
 
 
 def sb3_kwargs(arm: ArmSpec, env: gym.Env, total_steps: int) -> dict[str, Any]:
