@@ -9,6 +9,7 @@ the median of repeated runs, with min and max.
     python benchmarks/perf_env.py                 # full sizes (a few minutes on 2 cores)
     python benchmarks/perf_env.py --quick         # tiny sizes, a smoke check of the script
     python benchmarks/perf_env.py --sections env  # only the env against its floor
+    python benchmarks/perf_env.py --sections profile  # where the step's time goes (cProfile)
 
 The package measured is the one ``import bh_dyn_env`` finds, so ``PYTHONPATH=<older checkout>
 python benchmarks/perf_env.py --sections env`` measures an older version with the same harness.
@@ -59,8 +60,9 @@ class Args:
     """SAC gradient updates timed per environment (after 256 warm-up steps)."""
     subprocess_repeats: int = 3
     """Fresh interpreters for the cold-start figures (reference, import + make, memory)."""
-    sections: tuple[Literal["env", "cold", "vector", "sac"], ...] = ("env", "cold", "vector", "sac")
-    """Measurements to run: env against its floor, cold starts, vector envs, SAC training."""
+    sections: tuple[Literal["env", "cold", "vector", "sac", "profile"], ...] = ("env", "cold", "vector", "sac")
+    """Measurements to run: env against its floor, cold starts, vector envs, SAC training; 'profile'
+    adds cProfile's table of one workload through the unwrapped bh-dyn-v0."""
     quick: bool = False
     """Tiny sizes: checks that the script runs and prints every figure."""
     json_out: Path | None = None
@@ -152,6 +154,21 @@ def env_throughput(args: Args) -> dict:
             results[env_id][f"{name} / floor"] = summary(ratios)
         results[env_id]["episodes"] = len(resets)
     return results
+
+
+def profile_step(args: Args) -> dict:
+    """cProfile's busiest functions over one workload through the unwrapped bh-dyn-v0."""
+    import cProfile
+    import io
+    import pstats
+
+    actions, resets, _ = record_workload("bh-dyn-v0", args.steps)
+    env = mo_gym.make("bh-dyn-v0").unwrapped
+    profile = cProfile.Profile()
+    profile.runcall(time_env, env, actions, resets)
+    table = io.StringIO()
+    pstats.Stats(profile, stream=table).sort_stats("tottime").print_stats(15)
+    return {"steps": args.steps, "table": table.getvalue()}
 
 
 def run_fresh(code: str) -> dict:
@@ -331,11 +348,17 @@ def report_sac(figures: dict, args: Args) -> None:
     print(f"bh-dyn-v0 with a 347-dim observation / Humanoid-v5 = {sac['347-dim / Humanoid-v5']:.3f}")
 
 
+def report_profile(figures: dict, args: Args) -> None:
+    print(f"\n== cProfile, {figures['profile']['steps']} steps of the unwrapped bh-dyn-v0 (by own time) ==")
+    print(figures["profile"]["table"].strip())
+
+
 SECTIONS = {
     "env": (env_throughput, report_env),
     "cold": (cold_starts, report_cold),
     "vector": (vector_throughput, report_vector),
     "sac": (sac_throughput, report_sac),
+    "profile": (profile_step, report_profile),
 }
 
 

@@ -73,13 +73,15 @@ def test_reference_accuracy_script():
 
 
 def test_perf_script_runs_only_the_sections_asked_for(tmp_path):
-    """--sections env measures the env against its floor and nothing else."""
+    """--sections env profile measures the env against its floor and profiles its step, nothing else."""
     out = tmp_path / "perf.json"
-    cmd = [sys.executable, str(ROOT / "benchmarks" / "perf_env.py"), "--quick", "--sections", "env"]
+    cmd = [sys.executable, str(ROOT / "benchmarks" / "perf_env.py"), "--quick", "--sections", "env", "profile"]
     result = subprocess.run([*cmd, "--json-out", str(out)], capture_output=True, text=True, check=True, timeout=600)
     assert "unwrapped/floor" in result.stdout
     assert "SB3 SAC" not in result.stdout and "Cold starts" not in result.stdout
-    assert list(json.loads(out.read_text())) == ["env"]
+    profile = result.stdout.split("== cProfile")[1]
+    assert "mj_step" in profile and "bh_dyn_v0.py" in profile  # the physics and the env's own step
+    assert list(json.loads(out.read_text())) == ["env", "profile"]
 
 
 def test_action_noise_script_measures_the_applied_noise():
