@@ -45,8 +45,6 @@ class Args(ExperimentArgs):
 
     def check(self) -> None:
         super().check()
-        if not self.arms or len(set(self.arms)) != len(self.arms):
-            raise ValueError(f"arms must name distinct arms, got {self.arms}")
         for name in ("exploration_sigma", "actuator_sigma"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")

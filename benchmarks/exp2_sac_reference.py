@@ -42,8 +42,6 @@ class Args(ExperimentArgs):
 
     def check(self) -> None:
         super().check()
-        if not self.arms or len(set(self.arms)) != len(self.arms):
-            raise ValueError(f"arms must name distinct arms, got {self.arms}")
         if "use_reference" in self.parsed_env_kwargs():
             raise ValueError("env_kwargs must not set use_reference: the arms set it")
         self.sac.check()

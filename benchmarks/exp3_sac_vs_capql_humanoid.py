@@ -43,8 +43,6 @@ class Args(ExperimentArgs):
 
     def check(self) -> None:
         super().check()
-        if not self.arms or len(set(self.arms)) != len(self.arms):
-            raise ValueError(f"arms must name distinct arms, got {self.arms}")
         self.sac.check()
         self.capql.check()
 

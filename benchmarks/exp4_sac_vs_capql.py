@@ -55,8 +55,6 @@ class Args(ExperimentArgs):
 
     def check(self) -> None:
         super().check()
-        if not self.arms or len(set(self.arms)) != len(self.arms):
-            raise ValueError(f"arms must name distinct arms, got {self.arms}")
         self.sac.check()
         self.robustness.check(self.env_id)
         self.capql.check()

@@ -253,6 +253,7 @@ def test_smoke_final_policies_are_evaluated_for_robustness(name, smoke_root):
     [
         (["--capql.learning-starts", "10", "--capql.batch-size", "32"], "capql.learning_starts (10) must be at least"),
         (["--seeds", "1", "1"], "seeds must be distinct"),
+        (["--arms", "sac", "sac"], "arms must name distinct arms"),
         (["--env-kwargs", "{not json"], "env_kwargs is not valid JSON"),
         (["--env-kwargs", '{"no_such_option": 1}'], "no_such_option"),
         (["--front.weights", "0.5,0.5"], "front.weights: '0.5,0.5' has 2 values"),

@@ -257,6 +257,8 @@ class ExperimentArgs:
     """Single-objective environment (the SB3 arms train on it); the experiment's folder is named after it."""
     seeds: tuple[int, ...] = (0, 1, 2)
     """Seeds; every arm runs once per seed."""
+    arms: tuple[str, ...] = ()
+    """Arms to run, in legend order; each script names its arms."""
     output_dir: Path = Path("runs")
     """Folder that receives the experiment's folder."""
     resume: Path | None = None
@@ -292,6 +294,8 @@ class ExperimentArgs:
             raise ValueError("seeds must name at least one seed")
         if len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
             raise ValueError(f"seeds must be distinct non-negative integers, got {self.seeds}")
+        if not self.arms or len(set(self.arms)) != len(self.arms):
+            raise ValueError(f"arms must name distinct arms, got {self.arms}")
         if not self.exp_name or any(c in self.exp_name for c in "/\\ "):
             raise ValueError(f"exp_name must be a non-empty name without spaces or slashes, got {self.exp_name!r}")
         if self.workers < 0:
