@@ -18,11 +18,11 @@ SAC as one point on the same axes.
 from __future__ import annotations
 
 import sys
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from harness.cli import experiment_from_args, main
+from harness.cli import experiment_from_args, main, sac_and_capql_arms
 from harness.config import (
     SHORT_LEARNING_STARTS,
     Budget,
@@ -32,7 +32,7 @@ from harness.config import (
     RobustnessConfig,
     SACConfig,
 )
-from harness.spec import ArmSpec, Experiment
+from harness.spec import Experiment
 
 
 @dataclass
@@ -84,27 +84,7 @@ PRESETS = {
 
 def build(args: Args, directory: Path, stamp: int) -> Experiment:
     """The SAC and CAPQL arms, both evaluated on the vector objectives of ``mo_env_id``."""
-    env_kwargs = args.parsed_env_kwargs()
-    arms = {
-        "sac": ArmSpec(
-            "sac",
-            f"SAC on {args.env_id}",
-            "sac",
-            args.env_id,
-            asdict(args.sac),
-            env_kwargs,
-            vector_env_id=args.mo_env_id,
-        ),
-        "capql": ArmSpec(
-            "capql",
-            f"CAPQL on {args.mo_env_id}",
-            "capql",
-            args.mo_env_id,
-            asdict(args.capql),
-            env_kwargs,
-            vector_env_id=args.mo_env_id,
-        ),
-    }
+    arms = sac_and_capql_arms(args)
     return experiment_from_args(
         args,
         directory,

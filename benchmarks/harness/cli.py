@@ -6,6 +6,7 @@ import json
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict
 from pathlib import Path
 
 import gymnasium as gym
@@ -110,6 +111,32 @@ def experiment_from_args(
         config=to_dict(args),
         final_evaluations=dict(final_evaluations or {}),
     )
+
+
+def sac_and_capql_arms(args: ExperimentArgs) -> dict[str, ArmSpec]:
+    """SAC on ``args.env_id`` and CAPQL on its twin ``args.mo_env_id``, both evaluated on the twin's
+    vector objectives (Exp. 3 and 4); ``args`` has ``sac`` and ``capql`` configurations."""
+    env_kwargs = args.parsed_env_kwargs()
+    return {
+        "sac": ArmSpec(
+            "sac",
+            f"SAC on {args.env_id}",
+            "sac",
+            args.env_id,
+            asdict(args.sac),
+            env_kwargs,
+            vector_env_id=args.mo_env_id,
+        ),
+        "capql": ArmSpec(
+            "capql",
+            f"CAPQL on {args.mo_env_id}",
+            "capql",
+            args.mo_env_id,
+            asdict(args.capql),
+            env_kwargs,
+            vector_env_id=args.mo_env_id,
+        ),
+    }
 
 
 def _reward_dim(env_id: str | None, env_kwargs: Mapping[str, object]) -> int:
