@@ -10,11 +10,10 @@ tracked joint from its limits.
 from __future__ import annotations
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 
 import bh_dyn_env
-from bh_dyn_env.reference import generate_reference
+from bh_dyn_env.reference import generate_reference, replay_errors
 
 
 def accuracy(env_id: str) -> dict[str, float]:
@@ -22,16 +21,7 @@ def accuracy(env_id: str) -> dict[str, float]:
     base = gym.make(env_id, disable_env_checker=True).unwrapped
     model, spec = base.model, base.biped_spec
     reference = generate_reference(model, spec, base.gait, base.dt, use_cache=False)
-    data = mujoco.MjData(model)
-    sites = [model.site(name).id for name in spec.feet]
-    root = model.body(spec.root_body).id
-    sole = com = 0.0
-    for k in range(len(reference)):
-        data.qpos[:] = reference.qpos[k]
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_comPos(model, data)
-        sole = max(sole, float(np.linalg.norm(data.site_xpos[sites] - reference.feet[k], axis=1).max()))
-        com = max(com, float(np.linalg.norm(data.subtree_com[root] - reference.com[k])))
+    sole, com = replay_errors(model, spec, reference)
     joints = [model.joint(name) for name in spec.leg_joints]
     angles = reference.qpos[:, [joint.qposadr[0] for joint in joints]]
     low, high = np.array([joint.range for joint in joints]).reshape(-1, 2).T

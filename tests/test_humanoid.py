@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from bh_dyn_env.envs import humanoid_model
-from bh_dyn_env.reference import IKError, generate_reference
+from bh_dyn_env.reference import IKError, generate_reference, replay_errors
 from bh_dyn_env.reference.trajectory import CACHE_DIR, ReferenceTrajectory, _key
 
 DT = 0.015  # Humanoid-v5's frame_skip 5 x timestep 0.003
@@ -22,21 +22,6 @@ def model():
 @pytest.fixture(scope="module")
 def reference(model):
     return generate_reference(model, humanoid_model.BIPED_SPEC, humanoid_model.GAIT, DT, use_cache=False)
-
-
-def replay_errors(model: mujoco.MjModel, reference: ReferenceTrajectory) -> tuple[float, float]:
-    """Largest sole and CoM distance (m) from their targets when the joint targets are replayed."""
-    d = mujoco.MjData(model)
-    soles = [model.site(name).id for name in humanoid_model.FEET_SITES]
-    torso = model.body(humanoid_model.ROOT_BODY).id
-    worst_sole = worst_com = 0.0
-    for k in range(len(reference)):
-        d.qpos[:] = reference.qpos[k]
-        mujoco.mj_kinematics(model, d)
-        mujoco.mj_comPos(model, d)
-        worst_sole = max(worst_sole, np.linalg.norm(d.site_xpos[soles] - reference.feet[k], axis=1).max())
-        worst_com = max(worst_com, np.linalg.norm(d.subtree_com[torso] - reference.com[k]))
-    return worst_sole, worst_com
 
 
 def test_model_is_gymnasiums_with_soles_and_home(model):
@@ -77,7 +62,7 @@ def test_dynamics_and_observation_are_humanoid_v5s():
 
 def test_ik_replay_matches_targets(model, reference):
     """Replayed kinematically, the soles and the CoM lie within 1e-5 m of their targets."""
-    worst_sole, worst_com = replay_errors(model, reference)
+    worst_sole, worst_com = replay_errors(model, humanoid_model.BIPED_SPEC, reference)
     assert worst_sole < 1e-5 and worst_com < 1e-5
 
 

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import mujoco
+import dataclasses
+
 import numpy as np
 import pytest
 
 from bh_dyn_env import robot
-from bh_dyn_env.reference import GaitParameters, IKError, generate_reference, home_qpos, plan_gait
+from bh_dyn_env.reference import GaitParameters, IKError, generate_reference, home_qpos, plan_gait, replay_errors
 from bh_dyn_env.reference.lipm import _Pendulum
 from bh_dyn_env.reference.trajectory import CACHE_DIR, ReferenceTrajectory, _key
 
@@ -63,17 +64,19 @@ def test_com_continuous_at_support_switches(plan):
 
 def test_ik_replay_matches_targets(bh_model, reference):
     """Replayed kinematically, the soles land within 5 mm and the CoM within 1 cm of the targets."""
-    d = mujoco.MjData(bh_model)
-    sites = [bh_model.site(name).id for name in robot.FEET_SITES]
-    worst_feet = worst_com = 0.0
-    for k in range(len(reference)):
-        d.qpos[:] = reference.qpos[k]
-        mujoco.mj_kinematics(bh_model, d)
-        mujoco.mj_comPos(bh_model, d)
-        worst_feet = max(worst_feet, np.abs(d.site_xpos[sites] - reference.feet[k]).max())
-        worst_com = max(worst_com, np.abs(d.subtree_com[1] - reference.com[k]).max())
+    worst_feet, worst_com = replay_errors(bh_model, robot.BIPED_SPEC, reference)
     assert worst_feet < 5e-3 and worst_com < 1e-2
     assert worst_feet < 1e-5 and worst_com < 1e-5  # what the LM solver actually reaches
+
+
+def test_replay_errors_measure_a_displaced_target(bh_model, reference):
+    """replay_errors reports a target moved off the reached pose by the distance it was moved."""
+    feet, com = reference.feet.copy(), reference.com.copy()
+    feet[7, 1] += np.array([0.003, 0.0, 0.004])  # 5 mm off, left foot of sample 7
+    com[11] += np.array([0.0, 0.02, 0.0])
+    moved = dataclasses.replace(reference, feet=feet, com=com)
+    worst_feet, worst_com = replay_errors(bh_model, robot.BIPED_SPEC, moved)
+    assert worst_feet == pytest.approx(0.005, abs=1e-5) and worst_com == pytest.approx(0.02, abs=1e-5)
 
 
 def test_joint_targets_within_limits(bh_model, reference):

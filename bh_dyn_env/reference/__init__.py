@@ -2,6 +2,7 @@
 
 from bh_dyn_env.reference.ik import BipedSpec, IKError, WholeBodyIK
 from bh_dyn_env.reference.lipm import GaitParameters, GaitPlan, plan_gait
+from bh_dyn_env.reference.tracking import replay_errors
 from bh_dyn_env.reference.trajectory import ReferenceTrajectory, generate_reference, home_qpos
 
 __all__ = [
@@ -14,4 +15,5 @@ __all__ = [
     "generate_reference",
     "home_qpos",
     "plan_gait",
+    "replay_errors",
 ]

@@ -1,4 +1,4 @@
-"""Tracking a reference on a running simulation: the targets and errors of each step."""
+"""Tracking a reference on a simulation: the targets and errors of each step, and a whole reference replayed."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from bh_dyn_env.reference.ik import BipedSpec
 from bh_dyn_env.reference.lipm import GaitParameters
 from bh_dyn_env.reference.trajectory import ReferenceTrajectory, generate_reference
 
-__all__ = ["ReferenceTracker", "as_slice", "name_ids"]
+__all__ = ["ReferenceTracker", "as_slice", "name_ids", "replay_errors"]
 
 
 def name_ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: tuple[str, ...]) -> np.ndarray:
@@ -35,6 +35,25 @@ def _foot_frames(
     if all(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name) >= 0 for name in names):
         return data.site_xpos, as_slice(name_ids(model, mujoco.mjtObj.mjOBJ_SITE, names))
     return data.xpos, as_slice(name_ids(model, mujoco.mjtObj.mjOBJ_BODY, names))
+
+
+def replay_errors(model: mujoco.MjModel, spec: BipedSpec, reference: ReferenceTrajectory) -> tuple[float, float]:
+    """How closely a reference's joint targets meet its planned feet and CoM on ``model``.
+
+    Poses the model kinematically (base and joints) at every sample's ``qpos`` and returns the
+    largest distance (m) of a foot frame from its target and of the whole-body CoM from its target.
+    """
+    data = mujoco.MjData(model)
+    feet_xpos, feet = _foot_frames(model, data, spec.feet)
+    com_xpos = data.subtree_com[int(name_ids(model, mujoco.mjtObj.mjOBJ_BODY, (spec.root_body,))[0])]
+    worst_foot = worst_com = 0.0
+    for qpos, feet_target, com_target in zip(reference.qpos, reference.feet, reference.com, strict=True):
+        data.qpos[:] = qpos
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        worst_foot = max(worst_foot, float(np.linalg.norm(feet_xpos[feet] - feet_target, axis=1).max()))
+        worst_com = max(worst_com, float(np.linalg.norm(com_xpos - com_target)))
+    return worst_foot, worst_com
 
 
 class ReferenceTracker:
