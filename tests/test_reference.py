@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 
+import mujoco
 import numpy as np
 import pytest
 
 from bh_dyn_env import robot
 from bh_dyn_env.reference import GaitParameters, IKError, generate_reference, home_qpos, plan_gait, replay_errors
 from bh_dyn_env.reference.lipm import _Pendulum
+from bh_dyn_env.reference.tracking import ReferenceTracker
 from bh_dyn_env.reference.trajectory import CACHE_DIR, ReferenceTrajectory, _key
 
 DT = 0.01
@@ -167,3 +169,19 @@ def test_unreachable_steps_raise(bh_model):
     """Steps beyond the legs' reach raise an IKError (a ValueError) that says what to change."""
     with pytest.raises(IKError, match="step_length"):
         generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(step_length=1.2), DT, use_cache=False)
+
+
+def test_tracker_measures_joints_in_the_given_order(bh_model):
+    """Joints in any order (non-consecutive qpos addresses) are measured live, in that order."""
+    joints = robot.ACTUATED_JOINTS[::-1][:5] + robot.ACTUATED_JOINTS[:2]
+    data = mujoco.MjData(bh_model)
+    tracker = ReferenceTracker(bh_model, data, robot.BIPED_SPEC, joints, GaitParameters(), 0.01)
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        data.qpos[7:] = rng.uniform(-0.3, 0.3, bh_model.nq - 7)
+        mujoco.mj_forward(bh_model, data)
+        addresses = [bh_model.joint(name).qposadr[0] for name in joints]
+        feet = [bh_model.site(name).id for name in robot.BIPED_SPEC.feet]
+        root = bh_model.body(robot.BIPED_SPEC.root_body).id
+        expected = np.concatenate([data.subtree_com[root], data.site_xpos[feet].ravel(), data.qpos[addresses]])
+        np.testing.assert_array_equal(tracker.measure(), expected)

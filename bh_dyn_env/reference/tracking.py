@@ -9,7 +9,7 @@ from bh_dyn_env.reference.ik import BipedSpec
 from bh_dyn_env.reference.lipm import GaitParameters
 from bh_dyn_env.reference.trajectory import ReferenceTrajectory, generate_reference
 
-__all__ = ["ReferenceTracker", "as_slice", "name_ids", "replay_errors"]
+__all__ = ["ReferenceTracker", "name_ids", "replay_errors"]
 
 
 def name_ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: tuple[str, ...]) -> np.ndarray:
@@ -21,20 +21,17 @@ def name_ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: tuple[str, ...])
     return ids
 
 
-def as_slice(index: np.ndarray) -> slice | np.ndarray:
-    """A slice for consecutive indices (indexing gives a view, no copy), else the indices."""
-    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
-        return slice(int(index[0]), int(index[0]) + len(index))
-    return index
-
-
-def _foot_frames(
-    model: mujoco.MjModel, data: mujoco.MjData, names: tuple[str, ...]
-) -> tuple[np.ndarray, slice | np.ndarray]:
-    """The position array and indices of the foot frames: sites, or else bodies (as the IK accepts)."""
+def _foot_frames(model: mujoco.MjModel, data: mujoco.MjData, names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """The position array and ids of the foot frames: sites, or else bodies (as the IK accepts)."""
     if all(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name) >= 0 for name in names):
-        return data.site_xpos, as_slice(name_ids(model, mujoco.mjtObj.mjOBJ_SITE, names))
-    return data.xpos, as_slice(name_ids(model, mujoco.mjtObj.mjOBJ_BODY, names))
+        return data.site_xpos, name_ids(model, mujoco.mjtObj.mjOBJ_SITE, names)
+    return data.xpos, name_ids(model, mujoco.mjtObj.mjOBJ_BODY, names)
+
+
+def _runs(index: np.ndarray) -> list[slice]:
+    """``index`` as slices over its runs of consecutive values, in order: indexing by a slice gives a view."""
+    breaks = np.flatnonzero(np.diff(index) != 1) + 1
+    return [slice(int(run[0]), int(run[-1]) + 1) for run in np.split(index, breaks)]
 
 
 def replay_errors(model: mujoco.MjModel, spec: BipedSpec, reference: ReferenceTrajectory) -> tuple[float, float]:
@@ -84,16 +81,14 @@ class ReferenceTracker:
         home: np.ndarray | None = None,
     ):
         self.reference: ReferenceTrajectory = generate_reference(model, spec, gait, dt, home=home)
-        self.data = data
         self.root = int(name_ids(model, mujoco.mjtObj.mjOBJ_BODY, (spec.root_body,))[0])
-        self._feet_xpos, self.feet = _foot_frames(model, data, spec.feet)
-        self.joint_qpos = as_slice(model.jnt_qposadr[name_ids(model, mujoco.mjtObj.mjOBJ_JOINT, joints)])
-        # Live views when the indices are contiguous (MjData's buffers never move).
-        contiguous = isinstance(self.feet, slice) and isinstance(self.joint_qpos, slice)
+        feet_xpos, feet = _foot_frames(model, data, spec.feet)
+        self.joint_qpos = model.jnt_qposadr[name_ids(model, mujoco.mjtObj.mjOBJ_JOINT, joints)]
+        # Live views (MjData's buffers never move) whose concatenation is a measurement.
         self._views = (
-            (data.subtree_com[self.root], self._feet_xpos[self.feet].ravel(), data.qpos[self.joint_qpos])
-            if contiguous
-            else None
+            data.subtree_com[self.root],
+            *(feet_xpos[run].ravel() for run in _runs(feet)),
+            *(data.qpos[run] for run in _runs(self.joint_qpos)),
         )
         n_joints = len(joints)
         # Sums squared errors into (CoM, feet, joints) in one product.
@@ -118,10 +113,7 @@ class ReferenceTracker:
 
     def measure(self) -> np.ndarray:
         """The current CoM, foot sites and joint angles, as a new vector laid out like the targets."""
-        if self._views is not None:
-            return np.concatenate(self._views)
-        d = self.data
-        return np.concatenate((d.subtree_com[self.root], self._feet_xpos[self.feet].ravel(), d.qpos[self.joint_qpos]))
+        return np.concatenate(self._views)
 
     def errors(self, measured: np.ndarray, k: int) -> np.ndarray:
         """Squared distances ``[CoM, feet, joints]`` of a measurement from sample ``k``."""
