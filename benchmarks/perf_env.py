@@ -56,8 +56,10 @@ class Args:
     """Timing runs per figure; the median is reported with min and max."""
     vector_steps: int = 2000
     """Steps per sub-environment in the vector-env measurement."""
-    sac_updates: int = 1000
-    """SAC gradient updates timed per environment (after 256 warm-up steps)."""
+    sac_updates: int = 2000
+    """SAC gradient updates timed per arm (after 256 random steps and 20 untimed updates)."""
+    sac_rounds: int = 10
+    """Interleaved rounds the SAC updates are split into; each round gives one ratio."""
     subprocess_repeats: int = 3
     """Fresh interpreters for the cold-start figures (reference, import + make, memory)."""
     sections: tuple[Literal["env", "cold", "vector", "sac", "profile"], ...] = ("env", "cold", "vector", "sac")
@@ -71,6 +73,7 @@ class Args:
     def __post_init__(self) -> None:
         if self.quick:
             self.steps, self.repeats, self.vector_steps, self.sac_updates, self.subprocess_repeats = 200, 2, 100, 20, 1
+            self.sac_rounds = 2
 
 
 def summary(samples: list[float]) -> dict[str, float]:
@@ -113,7 +116,7 @@ def time_env(env: gym.Env, actions: np.ndarray, resets: dict) -> tuple[float, np
 
 
 def time_floor(env: gym.Env, actions: np.ndarray, resets: dict) -> tuple[float, np.ndarray]:
-    """Seconds for raw mj_step through the same actions from the same states."""
+    """Seconds for raw mj_step through the same actions from the same states, and the final qpos."""
     base = env.unwrapped
     model, data, n = base.model, base.data, base.frame_skip
     low, high = base.action_space.low.astype(np.float64), base.action_space.high.astype(np.float64)
@@ -228,22 +231,27 @@ def cold_starts(args: Args) -> dict:
     }
 
 
+def async_rate(processes: int, steps: int) -> float:
+    """Total steps/s of an AsyncVectorEnv of bh-dyn-v0 with ``processes`` workers (start-up excluded)."""
+    envs = gym.vector.AsyncVectorEnv([lambda: gym.make("bh-dyn-v0") for _ in range(processes)])
+    envs.reset(seed=0)
+    actions = np.random.default_rng(0).uniform(-1, 1, (steps, processes, 14)).astype(np.float32)
+    start = time.perf_counter()
+    for action in actions:
+        envs.step(action)
+    rate = processes * steps / (time.perf_counter() - start)
+    envs.close()
+    return rate
+
+
 def vector_throughput(args: Args) -> dict:
-    results = {}
-    for n in (1, 2):
-        rates = []
-        for _ in range(max(1, args.repeats // 2)):
-            envs = gym.vector.AsyncVectorEnv([lambda: gym.make("bh-dyn-v0") for _ in range(n)])
-            envs.reset(seed=0)
-            rng = np.random.default_rng(0)
-            actions = rng.uniform(-1, 1, (args.vector_steps, n, 14)).astype(np.float32)
-            start = time.perf_counter()
-            for action in actions:
-                envs.step(action)
-            rates.append(n * args.vector_steps / (time.perf_counter() - start))
-            envs.close()
-        results[n] = summary(rates)
-    results["2 / 1"] = results[2]["median"] / results[1]["median"]
+    """Throughput with 1 and 2 processes, in interleaved rounds (see `sac_throughput`)."""
+    rates = {1: [], 2: []}
+    for round_index in range(args.repeats):
+        for processes in (1, 2) if round_index % 2 == 0 else (2, 1):
+            rates[processes].append(async_rate(processes, args.vector_steps))
+    results = {n: summary(v) for n, v in rates.items()}
+    results["2 / 1"] = summary([two / one for one, two in zip(rates[1], rates[2], strict=True)])
     return results
 
 
@@ -256,37 +264,61 @@ SAC_ARMS = {
 }
 
 
-def sac_throughput(args: Args) -> dict:
-    import torch
+def sac_model(env_id: str, kwargs: dict, warmup: int, seed: int = 0):
+    """An SB3 SAC model on ``env_id`` whose buffer holds ``warmup`` steps and whose kernels have run."""
     from stable_baselines3 import SAC
 
+    env = gym.make(env_id, **kwargs)
+    model = SAC("MlpPolicy", env, learning_starts=warmup, batch_size=256, seed=seed, device="cpu")
+    model.learn(warmup + 20, progress_bar=False)  # fill the buffer, then a few updates: first calls are slow
+    return model
+
+
+def env_seconds_per_step(env: gym.Env, steps: int, seed: int = 0) -> float:
+    """Seconds per step of ``env`` under random actions: the environment's own part of a SAC step."""
+    actions = np.random.default_rng(seed).uniform(-1, 1, (steps, *env.action_space.shape))
+    env.reset(seed=seed)
+    start = time.perf_counter()
+    for action in actions.astype(np.float32):
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+    return (time.perf_counter() - start) / steps
+
+
+def sac_throughput(args: Args) -> dict:
+    """SAC steps/s of every arm, timed in interleaved rounds.
+
+    Each round trains every arm for the same number of updates, in an order that alternates
+    between rounds, and the ratios are taken within a round: the machine's speed drifts over
+    a measurement this long, and a drift would otherwise land on whichever arm ran last.
+    """
+    import torch
+
     torch.set_num_threads(1)
-    warmup = 256
+    models = {label: sac_model(env_id, kwargs, warmup=256) for label, (env_id, kwargs) in SAC_ARMS.items()}
+    chunk = max(1, args.sac_updates // args.sac_rounds)
+    rates = {label: [] for label in models}
+    for round_index in range(args.sac_rounds):
+        order = list(models) if round_index % 2 == 0 else list(models)[::-1]
+        for label in order:
+            start = time.perf_counter()
+            models[label].learn(chunk, reset_num_timesteps=False, progress_bar=False)
+            rates[label].append(chunk / (time.perf_counter() - start))
     results = {}
-    for label, (env_id, kwargs) in SAC_ARMS.items():
-        rates, env_seconds = [], []
-        for repeat in range(max(1, args.repeats // 3)):
-            env = gym.make(env_id, **kwargs)
-            model = SAC("MlpPolicy", env, learning_starts=warmup, batch_size=256, seed=repeat, device="cpu")
-            model.learn(warmup, progress_bar=False)  # fill the buffer; no updates yet
-            start = time.perf_counter()
-            model.learn(args.sac_updates, reset_num_timesteps=False, progress_bar=False)
-            rates.append(args.sac_updates / (time.perf_counter() - start))
-            # The env's own share: the same number of steps with random actions.
-            actions = np.random.default_rng(repeat).uniform(-1, 1, (args.sac_updates, *env.action_space.shape))
-            env.reset(seed=repeat)
-            start = time.perf_counter()
-            for action in actions.astype(np.float32):
-                _, _, terminated, truncated, _ = env.step(action)
-                if terminated or truncated:
-                    env.reset()
-            env_seconds.append((time.perf_counter() - start) / args.sac_updates)
-            env.close()
-        share = statistics.median(env_seconds) * statistics.median(rates)
-        results[label] = {"steps_per_s": summary(rates), "env_share": share, "obs_dim": env.observation_space.shape[0]}
-    humanoid = results["Humanoid-v5"]["steps_per_s"]["median"]
-    results["bh-dyn-v0 / Humanoid-v5"] = results["bh-dyn-v0"]["steps_per_s"]["median"] / humanoid
-    results["347-dim / Humanoid-v5"] = results["bh-dyn-v0, 347-dim obs"]["steps_per_s"]["median"] / humanoid
+    for label, model in models.items():
+        env = model.get_env()
+        share = env_seconds_per_step(env.envs[0], chunk) * statistics.median(rates[label])
+        results[label] = {
+            "steps_per_s": summary(rates[label]),
+            "env_share": share,
+            "obs_dim": env.observation_space.shape[0],
+        }
+        env.close()
+    humanoid = rates["Humanoid-v5"]
+    for label, key in (("bh-dyn-v0", "bh-dyn-v0 / Humanoid-v5"), ("bh-dyn-v0, 347-dim obs", "347-dim / Humanoid-v5")):
+        results[key] = summary([r / h for r, h in zip(rates[label], humanoid, strict=True)])
+    results["updates_per_arm"] = chunk * args.sac_rounds
     return results
 
 
@@ -332,20 +364,23 @@ def report_cold(figures: dict, args: Args) -> None:
 def report_vector(figures: dict, args: Args) -> None:
     vector = figures["vector"]
     print("\n== AsyncVectorEnv throughput, bh-dyn-v0 (total steps/s) ==")
+    ratio = vector["2 / 1"]
     print(f"1 process {fmt(vector[1])}   2 processes {fmt(vector[2])}   "
-          f"2/1 = {vector['2 / 1']:.2f}: {verdict('async 2 / 1 processes', vector['2 / 1'])}")  # fmt: skip
+          f"2/1 = {fmt(ratio, digits=2)}: {verdict('async 2 / 1 processes', ratio['median'])}")  # fmt: skip
 
 
 def report_sac(figures: dict, args: Args) -> None:
     sac = figures["sac"]
-    print(f"\n== SB3 SAC training steps/s, {args.sac_updates} updates, batch 256, 1 torch thread ==")
+    print(f"\n== SB3 SAC training steps/s, {sac['updates_per_arm']} updates per arm in {args.sac_rounds} interleaved "
+          "rounds, batch 256, 1 torch thread ==")  # fmt: skip
     for label in SAC_ARMS:
         arm = sac[label]
         print(f"{label:24s} obs {arm['obs_dim']:3d}   {fmt(arm['steps_per_s'], digits=1)}   "
               f"env share of step time {arm['env_share']:.1%}")  # fmt: skip
     ratio = sac["bh-dyn-v0 / Humanoid-v5"]
-    print(f"bh-dyn-v0 / Humanoid-v5 = {ratio:.3f}: {verdict('SAC bh-dyn-v0 / Humanoid-v5', ratio)}")
-    print(f"bh-dyn-v0 with a 347-dim observation / Humanoid-v5 = {sac['347-dim / Humanoid-v5']:.3f}")
+    target = verdict("SAC bh-dyn-v0 / Humanoid-v5", ratio["median"])
+    print(f"bh-dyn-v0 / Humanoid-v5 = {fmt(ratio, digits=3)}: {target}")
+    print(f"bh-dyn-v0 with a 347-dim observation / Humanoid-v5 = {fmt(sac['347-dim / Humanoid-v5'], digits=3)}")
 
 
 def report_profile(figures: dict, args: Args) -> None:

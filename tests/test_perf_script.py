@@ -43,6 +43,9 @@ def test_perf_script_prints_every_figure(tmp_path):
     for env_id in ("bh-dyn-v0", "mo-bh-dyn-v0", "Humanoid-v5"):
         assert figures["env"][env_id]["floor"]["median"] > 0
         assert figures["env"][env_id]["unwrapped / floor"]["median"] > 0
+    # --quick: 20 SAC updates per arm in 2 interleaved rounds, one ratio per round
+    assert figures["sac"]["updates_per_arm"] == 20 and "2 interleaved rounds" in text
+    assert figures["sac"]["bh-dyn-v0 / Humanoid-v5"]["min"] <= figures["sac"]["bh-dyn-v0 / Humanoid-v5"]["max"]
 
 
 def test_memory_script_reports_growth(tmp_path):
