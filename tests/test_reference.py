@@ -176,12 +176,12 @@ def test_tracker_measures_joints_in_the_given_order(bh_model):
     joints = robot.ACTUATED_JOINTS[::-1][:5] + robot.ACTUATED_JOINTS[:2]
     data = mujoco.MjData(bh_model)
     tracker = ReferenceTracker(bh_model, data, robot.BIPED_SPEC, joints, GaitParameters(), 0.01)
+    addresses = [bh_model.joint(name).qposadr[0] for name in joints]
+    feet = [bh_model.site(name).id for name in robot.BIPED_SPEC.feet]
+    root = bh_model.body(robot.BIPED_SPEC.root_body).id
     rng = np.random.default_rng(0)
     for _ in range(3):
         data.qpos[7:] = rng.uniform(-0.3, 0.3, bh_model.nq - 7)
         mujoco.mj_forward(bh_model, data)
-        addresses = [bh_model.joint(name).qposadr[0] for name in joints]
-        feet = [bh_model.site(name).id for name in robot.BIPED_SPEC.feet]
-        root = bh_model.body(robot.BIPED_SPEC.root_body).id
         expected = np.concatenate([data.subtree_com[root], data.site_xpos[feet].ravel(), data.qpos[addresses]])
         np.testing.assert_array_equal(tracker.measure(), expected)

@@ -9,7 +9,6 @@ condition by condition, in the experiment's ``robustness.png``.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -18,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from harness.run import read_json
 from harness.spec import Experiment, TrainedPolicy
 
 REPORT = "robustness.json"
@@ -33,9 +33,9 @@ class RobustnessEvaluation:
         max_steps: Episode length limit; reaching it counts as survival.
     """
 
-    conditions: tuple[str, ...] = ()
-    episodes: int = 5
-    max_steps: int = 1000
+    conditions: tuple[str, ...]
+    episodes: int
+    max_steps: int
 
     def __call__(self, policy: TrainedPolicy) -> dict[str, float]:
         from bh_dyn_env.evaluation import default_conditions, evaluate
@@ -89,7 +89,7 @@ PANELS = (
 def plot_robustness(experiment: Experiment, pyplot: Any) -> Path | None:
     """Arms side by side per condition, mean over seeds with min-max bars; None if no run has a report."""
     reports = {
-        arm.name: [_load(experiment.run_dir(arm, seed) / REPORT) for seed in experiment.seeds]
+        arm.name: [read_json(experiment.run_dir(arm, seed) / REPORT) for seed in experiment.seeds]
         for arm in experiment.arms
     }
     reports = {name: [r for r in runs if r is not None] for name, runs in reports.items()}
@@ -126,10 +126,6 @@ def _mean_and_range(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
     low[defined] = np.nanmin(columns, axis=0)
     high[defined] = np.nanmax(columns, axis=0)
     return mean, low, high
-
-
-def _load(path: Path) -> dict[str, Any] | None:
-    return json.loads(path.read_text()) if path.is_file() else None
 
 
 def _condition_names(reports: Mapping[str, Sequence[Mapping[str, Any]]]) -> list[str]:

@@ -81,12 +81,12 @@ class ReferenceTracker:
         home: np.ndarray | None = None,
     ):
         self.reference: ReferenceTrajectory = generate_reference(model, spec, gait, dt, home=home)
-        self.root = int(name_ids(model, mujoco.mjtObj.mjOBJ_BODY, (spec.root_body,))[0])
+        root = int(name_ids(model, mujoco.mjtObj.mjOBJ_BODY, (spec.root_body,))[0])
         feet_xpos, feet = _foot_frames(model, data, spec.feet)
         self.joint_qpos = model.jnt_qposadr[name_ids(model, mujoco.mjtObj.mjOBJ_JOINT, joints)]
         # Live views (MjData's buffers never move) whose concatenation is a measurement.
         self._views = (
-            data.subtree_com[self.root],
+            data.subtree_com[root],
             *(feet_xpos[run].ravel() for run in _runs(feet)),
             *(data.qpos[run] for run in _runs(self.joint_qpos)),
         )
