@@ -432,10 +432,13 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
     conditions = [c for c in available if c.name in chosen]
     report = evaluate(policy, args.env, conditions, range(args.seeds), args.max_steps)
     args.out.mkdir(parents=True, exist_ok=True)
-    report.save_json(args.out / "robustness.json")
-    report.plot(args.out / "robustness.png")
+    written = [report.save_json(args.out / "robustness.json")]
     print(report.table())
-    print(f"\nwrote {args.out / 'robustness.json'} and {args.out / 'robustness.png'}")
+    try:
+        written.append(report.plot(args.out / "robustness.png"))
+    except ImportError as error:  # the environments' own install has no matplotlib; the results stand
+        print(f"\nno plot: {error}")
+    print(f"\nwrote {' and '.join(map(str, written))}")
     return report
 
 

@@ -20,6 +20,7 @@ from bh_dyn_env.evaluation import (
     evaluate,
     hold_policy,
 )
+from bh_dyn_env.evaluation import main as evaluation_main
 from bh_dyn_env.perturbations import FrictionScale, MassScale, ObservationNoise, Push, RoughTerrain
 
 
@@ -232,3 +233,15 @@ def test_evaluation_command(tmp_path):
     data = json.loads((out / "robustness.json").read_text())
     assert set(data["conditions"]) == {"nominal", "mass_1.2"}
     assert (out / "robustness.png").is_file()
+
+
+def test_evaluation_command_without_matplotlib(tmp_path, monkeypatch, capsys):
+    """Without matplotlib (the environments' own install) the command still prints and saves the results."""
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # makes `import matplotlib` raise ImportError
+    out = tmp_path / "rob"
+    report = evaluation_main(["--policy", "zero", "--seeds", "1", "--max-steps", "20", "--conditions", "nominal",
+                              "--out", str(out)])  # fmt: skip
+    printed = capsys.readouterr().out
+    assert "nominal" in printed and "pip install 'bh-dyn-env[train]'" in printed
+    assert json.loads((out / "robustness.json").read_text()) == json.loads(json.dumps(report.to_dict()))
+    assert not (out / "robustness.png").exists()
