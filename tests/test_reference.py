@@ -143,6 +143,16 @@ def test_cache_equals_regeneration(bh_model, reference):
     assert (cached.periodic_start, cached.period, cached.dt) == (reference.periodic_start, reference.period, DT)
 
 
+def test_fresh_generation_leaves_the_cache_alone(bh_model, reference):
+    """A fresh generation (``use_cache=False``) is not what later cached calls return: those keep
+    the shipped reference, as in any other process, even where a platform's floating point differs."""
+    cached = generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(), DT)
+    assert cached is not reference
+    shipped = ReferenceTrajectory.load(CACHE_DIR / f"{cached.key}.npz")
+    np.testing.assert_array_equal(cached.qpos, shipped.qpos)
+    assert generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(), DT) is cached
+
+
 @pytest.mark.parametrize(
     "changes, message",
     [

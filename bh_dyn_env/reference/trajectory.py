@@ -148,7 +148,9 @@ def generate_reference(
         gait: Gait parameters; the paper's by default.
         dt: Sampling period (s), normally the environment's control period.
         use_cache: Reuse a trajectory generated earlier in this process, or one shipped in
-            the package's cache folder, when its fingerprint matches.
+            the package's cache folder, when its fingerprint matches. ``False`` solves afresh
+            and leaves both as they were, so the environments made later in the process use
+            the same reference as those of any other process.
         home: The posture the gait starts from, shape ``(nq,)``, standing on the floor; by
             default the spec's keyframe (``qpos0`` without one). Needed for models without a
             standing keyframe, such as Gymnasium's humanoid.
@@ -162,11 +164,10 @@ def generate_reference(
         raise ValueError(f"dt must be a positive number, got {dt!r}")
     home = home_qpos(model, spec) if home is None else _checked_home(model, home)
     key = _key(model, spec, gait, dt, home)
-    if use_cache:
-        cached = _cached(key)
-        if cached is not None:
-            return cached
-    return _remember(_solve(model, spec, gait, dt, key, home))
+    if not use_cache:
+        return _solve(model, spec, gait, dt, key, home)
+    cached = _cached(key)
+    return cached if cached is not None else _remember(_solve(model, spec, gait, dt, key, home))
 
 
 def _checked_home(model: mujoco.MjModel, home) -> np.ndarray:
