@@ -26,6 +26,9 @@ ARMS = ("sac", "capql")
 def start(*args: str) -> subprocess.Popen:
     """The script in its own process group, so that signals reach it and its workers as from a terminal."""
     env = {**os.environ, "MUJOCO_GL": "egl", "WANDB_SILENT": "true"}
+    # A W&B service advertised by the caller, as wandb in a notebook or in this test session does:
+    # runs must start their own (a killed run stays "in use" in a shared one), and this token fails any that uses it.
+    env["WANDB_SERVICE"] = "inherited-from-the-caller"
     command = [sys.executable, str(SCRIPT), *args]
     return subprocess.Popen(
         command, cwd=ROOT, env=env, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True

@@ -66,6 +66,21 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def _own_wandb_service() -> None:
+    """Each run starts its own W&B service instead of the one a parent process advertises.
+
+    W&B passes its service to child processes in ``WANDB_SERVICE``. A run attached to a parent's
+    service (a notebook's, a test session's) stays "in use" there when its worker is killed, and
+    W&B then refuses the same run id when the run resumes.
+    """
+    os.environ.pop("WANDB_SERVICE", None)
+
+
+def _init_worker() -> None:
+    _ignore_sigint()
+    _own_wandb_service()
+
+
 def _failure(experiment: Experiment, job: Job, error: BaseException) -> dict[str, Any]:
     arm = experiment.arm(job[0])
     print(f"run {experiment.run_name(arm, job[1])} failed: {error!r}", file=sys.stderr)
@@ -73,11 +88,11 @@ def _failure(experiment: Experiment, job: Job, error: BaseException) -> dict[str
 
 
 class _LocalRunner:
-    """A pool of spawned worker processes (spawn: no state is shared with the parent)."""
+    """A pool of spawned worker processes (spawn: no state is shared with the parent but its environment)."""
 
     def __init__(self, workers: int) -> None:
         context = multiprocessing.get_context("spawn")
-        self._pool = concurrent.futures.ProcessPoolExecutor(workers, mp_context=context, initializer=_ignore_sigint)
+        self._pool = concurrent.futures.ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker)
         self._experiment: Experiment | None = None
         self._jobs: list[Job] = []
 
@@ -108,6 +123,7 @@ def _ray_job(experiment: Experiment, arm: str, seed: int) -> dict[str, Any]:
     """``run_job`` in a Ray worker, which leaves Ctrl-C to the grid as a local worker does."""
     with contextlib.suppress(ValueError):  # not the worker's main thread: Ray delivers no SIGINT there
         _ignore_sigint()
+    _own_wandb_service()
     return run_job(experiment, arm, seed)
 
 
