@@ -77,6 +77,7 @@ def _own_wandb_service() -> None:
 
 
 def _init_worker() -> None:
+    """A local worker's setup: Ctrl-C left to the grid, a W&B service of its own."""
     _ignore_sigint()
     _own_wandb_service()
 
