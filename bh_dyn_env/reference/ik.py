@@ -49,8 +49,8 @@ class IKError(ValueError):
     """Raised when the IK cannot reach a target within tolerance."""
 
 
-class _Frame:
-    """A foot frame: a site or a body, with its Jacobian function."""
+class FootFrame:
+    """A foot frame: a site, or else a body, of that name; with its pose and Jacobian."""
 
     def __init__(self, model: mujoco.MjModel, name: str):
         site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
@@ -113,7 +113,7 @@ class WholeBodyIK:
         root_joint = model.body_jntadr[self.root]
         if root_joint < 0 or model.jnt_type[root_joint] != mujoco.mjtJoint.mjJNT_FREE:
             raise ValueError(f"root body {spec.root_body!r} has no free joint")
-        self.feet = [_Frame(model, name) for name in spec.feet]
+        self.feet = [FootFrame(model, name) for name in spec.feet]
         joints = []
         for name in spec.leg_joints:
             j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from bh_dyn_env.reference.ik import BipedSpec
+from bh_dyn_env.reference.ik import BipedSpec, FootFrame, WholeBodyIK
 from bh_dyn_env.reference.lipm import GaitParameters
 from bh_dyn_env.reference.trajectory import ReferenceTrajectory, generate_reference
 
@@ -21,13 +21,6 @@ def name_ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: tuple[str, ...])
     return ids
 
 
-def _foot_frames(model: mujoco.MjModel, data: mujoco.MjData, names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """The position array and ids of the foot frames: sites, or else bodies (as the IK accepts)."""
-    if all(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name) >= 0 for name in names):
-        return data.site_xpos, name_ids(model, mujoco.mjtObj.mjOBJ_SITE, names)
-    return data.xpos, name_ids(model, mujoco.mjtObj.mjOBJ_BODY, names)
-
-
 def _runs(index: np.ndarray) -> list[slice]:
     """``index`` as slices over its runs of consecutive values, in order: indexing by a slice gives a view."""
     breaks = np.flatnonzero(np.diff(index) != 1) + 1
@@ -40,16 +33,12 @@ def replay_errors(model: mujoco.MjModel, spec: BipedSpec, reference: ReferenceTr
     Poses the model kinematically (base and joints) at every sample's ``qpos`` and returns the
     largest distance (m) of a foot frame from its target and of the whole-body CoM from its target.
     """
-    data = mujoco.MjData(model)
-    feet_xpos, feet = _foot_frames(model, data, spec.feet)
-    com_xpos = data.subtree_com[int(name_ids(model, mujoco.mjtObj.mjOBJ_BODY, (spec.root_body,))[0])]
+    ik = WholeBodyIK(model, spec)
     worst_foot = worst_com = 0.0
     for qpos, feet_target, com_target in zip(reference.qpos, reference.feet, reference.com, strict=True):
-        data.qpos[:] = qpos
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_comPos(model, data)
-        worst_foot = max(worst_foot, float(np.linalg.norm(feet_xpos[feet] - feet_target, axis=1).max()))
-        worst_com = max(worst_com, float(np.linalg.norm(com_xpos - com_target)))
+        com, feet, _ = ik.frame_poses(qpos)
+        worst_foot = max(worst_foot, float(np.linalg.norm(feet - feet_target, axis=1).max()))
+        worst_com = max(worst_com, float(np.linalg.norm(com - com_target)))
     return worst_foot, worst_com
 
 
@@ -82,12 +71,12 @@ class ReferenceTracker:
     ):
         self.reference: ReferenceTrajectory = generate_reference(model, spec, gait, dt, home=home)
         root = int(name_ids(model, mujoco.mjtObj.mjOBJ_BODY, (spec.root_body,))[0])
-        feet_xpos, feet = _foot_frames(model, data, spec.feet)
+        feet = [FootFrame(model, name) for name in spec.feet]  # the IK's frames, so its targets apply
         self.joint_qpos = model.jnt_qposadr[name_ids(model, mujoco.mjtObj.mjOBJ_JOINT, joints)]
         # Live views (MjData's buffers never move) whose concatenation is a measurement.
         self._views = (
             data.subtree_com[root],
-            *(feet_xpos[run].ravel() for run in _runs(feet)),
+            *(frame.pose(data)[0] for frame in feet),
             *(data.qpos[run] for run in _runs(self.joint_qpos)),
         )
         n_joints = len(joints)
