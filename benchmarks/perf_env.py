@@ -231,6 +231,12 @@ def cold_starts(args: Args) -> dict:
     }
 
 
+def round_order(arms: list, round_index: int) -> list:
+    """The arms in round ``round_index``'s order, reversed every other round: a drift of the
+    machine's speed within a round then falls on each arm alike."""
+    return arms if round_index % 2 == 0 else arms[::-1]
+
+
 def async_rate(processes: int, steps: int) -> float:
     """Total steps/s of an AsyncVectorEnv of bh-dyn-v0 with ``processes`` workers (start-up excluded)."""
     envs = gym.vector.AsyncVectorEnv([lambda: gym.make("bh-dyn-v0") for _ in range(processes)])
@@ -248,7 +254,7 @@ def vector_throughput(args: Args) -> dict:
     """Throughput with 1 and 2 processes, in interleaved rounds (see `sac_throughput`)."""
     rates = {1: [], 2: []}
     for round_index in range(args.repeats):
-        for processes in (1, 2) if round_index % 2 == 0 else (2, 1):
+        for processes in round_order([1, 2], round_index):
             rates[processes].append(async_rate(processes, args.vector_steps))
     results = {n: summary(v) for n, v in rates.items()}
     results["2 / 1"] = summary([two / one for one, two in zip(rates[1], rates[2], strict=True)])
@@ -300,8 +306,7 @@ def sac_throughput(args: Args) -> dict:
     chunk = max(1, args.sac_updates // args.sac_rounds)
     rates = {label: [] for label in models}
     for round_index in range(args.sac_rounds):
-        order = list(models) if round_index % 2 == 0 else list(models)[::-1]
-        for label in order:
+        for label in round_order(list(models), round_index):
             start = time.perf_counter()
             models[label].learn(chunk, reset_num_timesteps=False, progress_bar=False)
             rates[label].append(chunk / (time.perf_counter() - start))
