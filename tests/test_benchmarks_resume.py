@@ -72,6 +72,17 @@ def logged_beyond(folder: Path, arm: str) -> bool:
     return any(int(row["step"]) > checkpoint for row in rows(run_dir(folder, arm) / "episodes.csv")[-5:])
 
 
+def resume_points(folder: Path) -> dict[str, tuple[int, int]]:
+    """Per unfinished arm, the step its checkpoint holds and the length of the episode in progress there."""
+    points = {}
+    for arm in ARMS:
+        directory = run_dir(folder, arm)
+        if read(directory / "status.json").get("status") != "finished":
+            recorder = read(directory / "checkpoint" / "state.json")["recorder"]
+            points[arm] = (recorder["steps"], recorder["episode"]["length"])
+    return points
+
+
 def rows(path: Path) -> list[dict[str, str]]:
     with path.open(newline="") as file:
         return list(csv.DictReader(file))
@@ -95,6 +106,7 @@ def test_interrupted_and_killed_runs_resume_without_lost_or_duplicated_steps(tmp
         # A stop checkpoints at the very step reached, mid-chunk.
         assert json.loads((run_dir(experiment, arm) / "status.json").read_text())["status"] == "stopped"
         assert 200 <= steps(experiment, arm, "checkpoint") < TOTAL
+    resumed = [resume_points(experiment)]
 
     process = start("--resume", str(experiment))
     target = "capql"  # killed after a chunk's checkpoint, with rows logged beyond it
@@ -104,6 +116,8 @@ def test_interrupted_and_killed_runs_resume_without_lost_or_duplicated_steps(tmp
     os.killpg(process.pid, signal.SIGKILL)
     process.wait(timeout=60)
     assert steps(experiment, target, "checkpoint") < TOTAL
+    resumed.append(resume_points(experiment))
+    assert target in resumed[-1]
 
     process = start("--resume", str(experiment))
     output, _ = process.communicate(timeout=600)
@@ -118,7 +132,12 @@ def test_interrupted_and_killed_runs_resume_without_lost_or_duplicated_steps(tmp
             previous = int(episode["step"])
         partial = json.loads((directory / "checkpoint" / "state.json").read_text())["recorder"]["episode"]["length"]
         assert previous + partial == TOTAL
-        assert sum(e["end"] == "cut" for e in episodes) >= 1  # the episode in progress at a resume
+        # The episode in progress at a resume is logged as cut there; one that had just ended leaves none.
+        for point in resumed:
+            if arm in point:
+                step, length = point[arm]
+                cut = [int(e["length"]) for e in episodes if e["end"] == "cut" and int(e["step"]) == step]
+                assert cut == ([length] if length else []), (arm, step, length, cut)
         loss_steps = [int(r["step"]) for r in rows(directory / "losses.csv")]
         assert loss_steps == list(range(loss_steps[0], TOTAL + 1, 100))
         eval_steps = [int(r["step"]) for r in rows(directory / "evals.csv")]
