@@ -20,6 +20,8 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from bh_dyn_env._checks import is_finite_number, nonnegative_array
+
 __all__ = ["FrictionScale", "MassScale", "ObservationNoise", "Push", "RoughTerrain"]
 
 Scale = float | tuple[float, float]
@@ -28,7 +30,7 @@ Scale = float | tuple[float, float]
 def _check_scale(name: str, scale: Scale) -> None:
     """Raise a ValueError unless ``scale`` is a positive number or an ordered positive pair."""
     values = scale if isinstance(scale, Sequence) else (scale,)
-    if len(values) not in (1, 2) or not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in values):
+    if len(values) not in (1, 2) or not all(is_finite_number(v) and v > 0 for v in values):
         raise ValueError(f"{name} must be a positive number or a (low, high) pair of them, got {scale!r}")
     if len(values) == 2 and values[0] > values[1]:
         raise ValueError(f"{name} must be (low, high) with low <= high, got {scale!r}")
@@ -76,9 +78,9 @@ class Push(_SeededWrapper):
     """
 
     def __init__(self, env: gym.Env, speed: float = 0.5, interval: float = 2.0, root_body: str | None = None):
-        if not (math.isfinite(speed) and speed >= 0):
+        if not (is_finite_number(speed) and speed >= 0):
             raise ValueError(f"speed must be a non-negative number, got {speed!r}")
-        if not (math.isfinite(interval) and interval > 0):
+        if not (is_finite_number(interval) and interval > 0):
             raise ValueError(f"interval must be a positive number, got {interval!r}")
         super().__init__(env, speed=speed, interval=interval, root_body=root_body)
         base = env.unwrapped
@@ -197,9 +199,7 @@ class ObservationNoise(_SeededWrapper, gym.ObservationWrapper):
     """
 
     def __init__(self, env: gym.Env, sigma: float | np.ndarray = 0.01):
-        sigma_array = np.broadcast_to(np.asarray(sigma, dtype=np.float64), env.observation_space.shape)
-        if not (np.isfinite(sigma_array).all() and (sigma_array >= 0).all()):
-            raise ValueError(f"sigma must be non-negative and finite, got {sigma!r}")
+        sigma_array = nonnegative_array("sigma", sigma, env.observation_space.shape)
         _SeededWrapper.__init__(self, env, sigma=sigma)
         self._sigma = sigma_array
 
@@ -243,11 +243,11 @@ class RoughTerrain(_SeededWrapper):
                 "RoughTerrain needs a height field named 'terrain': make the env with xml_file='scene_rough.xml'"
             )
         elevation = float(model.hfield_size[hfield, 2])
-        if not (math.isfinite(height) and 0 <= height <= elevation):
+        if not (is_finite_number(height) and 0 <= height <= elevation):
             raise ValueError(f"height must be in [0, {elevation}] (the height field's elevation), got {height!r}")
-        if not (math.isfinite(wavelength) and wavelength > 0):
+        if not (is_finite_number(wavelength) and wavelength > 0):
             raise ValueError(f"wavelength must be a positive number, got {wavelength!r}")
-        if not (math.isfinite(flat_radius) and flat_radius >= 0):
+        if not (is_finite_number(flat_radius) and flat_radius >= 0):
             raise ValueError(f"flat_radius must be a non-negative number, got {flat_radius!r}")
         super().__init__(env, height=height, wavelength=wavelength, flat_radius=flat_radius)
         self._hfield = hfield

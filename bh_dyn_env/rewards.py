@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bh_dyn_env._checks import is_finite_number
+
 EFFICIENCY_FORMS = ("bounded", "paper")
 
 
@@ -56,7 +58,7 @@ class EfficiencyReward:
     def __post_init__(self) -> None:
         if self.form not in EFFICIENCY_FORMS:
             raise ValueError(f"efficiency_form must be one of {EFFICIENCY_FORMS}, got {self.form!r}")
-        if not (math.isfinite(self.epsilon) and self.epsilon > 0):
+        if not (is_finite_number(self.epsilon) and self.epsilon > 0):
             raise ValueError(f"efficiency_epsilon must be a positive number, got {self.epsilon!r}")
 
     def __call__(self, dx: float, dy: float, power: float) -> float:

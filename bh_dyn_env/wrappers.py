@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import math
-
 import gymnasium as gym
 import numpy as np
 from gymnasium.spaces import Box
 from numpy.typing import ArrayLike
 
+from bh_dyn_env._checks import is_finite_number, nonnegative_array
 from bh_dyn_env.reference import BipedSpec, GaitParameters
 from bh_dyn_env.reference.tracking import ReferenceTracker
 
@@ -58,7 +57,7 @@ class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
         space = env.action_space
         if not (isinstance(space, Box) and space.is_bounded()):
             raise ValueError(f"env must have a bounded Box action space, got {space}")
-        self.sigma = _fraction(sigma, space.shape)
+        self.sigma = nonnegative_array("sigma", sigma, space.shape)
         self._low = space.low.astype(np.float64)
         self._high = space.high.astype(np.float64)
         self._scale = self.sigma * (self._high - self._low) / 2
@@ -80,17 +79,6 @@ class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
         noisy = action + self._scale * self._noise_rng.standard_normal(self._scale.shape)
         np.clip(noisy, self._low, self._high, out=noisy)
         return self.env.step(noisy.astype(self._dtype))
-
-
-def _fraction(sigma: float | ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
-    """``sigma`` as an array of the action shape, validated."""
-    try:
-        value = np.broadcast_to(np.asarray(sigma, dtype=np.float64), shape)
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"sigma must be a number or an array of shape {shape}, got {sigma!r}") from error
-    if not (np.isfinite(value).all() and (value >= 0).all()):
-        raise ValueError(f"sigma must be finite and non-negative, got {sigma!r}")
-    return value.copy()
 
 
 class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -183,7 +171,7 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
             "joint_tracking_weight": joint_tracking_weight,
         }
         for name, value in weights.items():
-            if not (isinstance(value, (int, float, np.number)) and math.isfinite(value)):
+            if not is_finite_number(value):
                 raise ValueError(f"{name} must be a finite number, got {value!r}")
         self._tracker = ReferenceTracker(
             base.model, base.data, spec, spec.leg_joints, GaitParameters() if gait is None else gait, base.dt, home=home

@@ -301,17 +301,22 @@ def test_physics_divergence_ends_the_episode(tmp_path, monkeypatch):
 
 def test_constructor_argument_errors():
     """Bad keyword values raise a ValueError naming the argument."""
-    cases = {
-        "efficiency_form": "fancy",
-        "efficiency_epsilon": 0.0,
-        "frame_skip": 0,
-        "healthy_z_range": (1.5, 0.8),
-        "reset_noise_scale": -1.0,
-        "forward_reward_weight": float("nan"),
-        "gait": 0.4,
-        "xml_file": "no_such_model.xml",
-    }
-    for name, value in cases.items():
+    cases = [
+        ("efficiency_form", "fancy"),
+        ("efficiency_epsilon", 0.0),
+        ("efficiency_epsilon", "tiny"),
+        ("frame_skip", 0),
+        ("healthy_z_range", (1.5, 0.8)),
+        ("healthy_z_range", (1.0,)),
+        ("healthy_z_range", None),
+        ("healthy_z_range", ("low", "high")),
+        ("reset_noise_scale", -1.0),
+        ("forward_reward_weight", float("nan")),
+        ("gait", 0.4),
+        ("xml_file", "no_such_model.xml"),
+        ("xml_file", None),
+    ]
+    for name, value in cases:
         with pytest.raises(ValueError, match=name):
             gym.make("bh-dyn-v0", **{name: value})
 

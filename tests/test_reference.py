@@ -161,12 +161,23 @@ def test_fresh_generation_leaves_the_cache_alone(bh_model, reference):
         ({"step_length": float("nan")}, "step_length"),
         ({"com_height": -1.0}, "com_height"),
         ({"placement_weights": (0.0, 0.0)}, "placement_weights"),
+        ({"step_width": "wide"}, "step_width"),
+        ({"com_height": "0.8"}, "com_height"),
+        ({"swing_height": None}, "swing_height"),
+        ({"placement_weights": (1.0,)}, "placement_weights"),
     ],
 )
 def test_bad_gait_parameters_raise(changes, message):
     """Bad gait parameters raise a ValueError naming the parameter."""
     with pytest.raises(ValueError, match=message):
         GaitParameters(**changes)
+
+
+@pytest.mark.parametrize("arguments, message", [({"dt": "0.01"}, "dt"), ({"dt": DT, "home": ["standing"]}, "home")])
+def test_bad_reference_arguments_raise(bh_model, arguments, message):
+    """A non-numeric sampling period or home posture raises a ValueError naming it."""
+    with pytest.raises(ValueError, match=message):
+        generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(), use_cache=False, **arguments)
 
 
 def test_phase_durations_must_fit_the_sampling_period(bh_model):

@@ -269,6 +269,8 @@ def test_tracking_wrapper_arguments_are_validated():
         LIPMTrackingReward(gym.make("CartPole-v1"), spec, gait)
     with pytest.raises(ValueError, match="feet_tracking_weight"):
         LIPMTrackingReward(gym.make("Humanoid-v5"), spec, gait, feet_tracking_weight=float("nan"))
+    with pytest.raises(ValueError, match="com_tracking_weight"):
+        LIPMTrackingReward(gym.make("Humanoid-v5"), spec, gait, com_tracking_weight="0.1")
     with pytest.raises(ValueError, match="left_toe"):
         bad = BipedSpec(spec.root_body, ("right_foot", "left_toe"), spec.leg_joints, spec.forward, None)
         LIPMTrackingReward(gym.make("Humanoid-v5"), bad, gait)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 from typing import Literal
 
@@ -13,6 +14,7 @@ from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.spaces import Box
 
 from bh_dyn_env import robot
+from bh_dyn_env._checks import is_finite_number, real_pair
 from bh_dyn_env.reference import BipedSpec, GaitParameters
 from bh_dyn_env.reference.tracking import ReferenceTracker, name_ids
 from bh_dyn_env.rewards import EfficiencyReward, mechanical_power
@@ -34,6 +36,8 @@ _DIVERGENCE_WARNINGS = (
 
 def resolve_xml(xml_file: str | Path) -> Path:
     """An existing path as given, else a file of the package's ``xml`` folder."""
+    if not isinstance(xml_file, (str, os.PathLike)):
+        raise ValueError(f"xml_file must be a path or a file name, got {xml_file!r}")
     path = Path(xml_file).expanduser()
     if not path.is_file() and not path.is_absolute():
         path = robot.XML_DIR / path
@@ -490,12 +494,12 @@ def _check_arguments(arguments: dict) -> None:
                "reset_noise_scale")  # fmt: skip
     for name in weights:
         value = arguments[name]
-        if not (isinstance(value, (int, float, np.number)) and np.isfinite(value)):
+        if not is_finite_number(value):
             raise ValueError(f"{name} must be a finite number, got {value!r}")
     if arguments["reset_noise_scale"] < 0:
         raise ValueError(f"reset_noise_scale must be non-negative, got {arguments['reset_noise_scale']!r}")
-    low, high = arguments["healthy_z_range"]
-    if not low < high:
+    z_range = real_pair(arguments["healthy_z_range"])
+    if z_range is None or not z_range[0] < z_range[1]:
         raise ValueError(f"healthy_z_range must be (low, high) with low < high, got {arguments['healthy_z_range']!r}")
 
 

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bh_dyn_env._checks import is_finite_number, real_pair
+
 __all__ = ["GaitParameters", "GaitPlan", "plan_gait"]
 
 RIGHT, LEFT = 0, 1
@@ -67,18 +69,18 @@ class GaitParameters:
         positive = ("single_support", "double_support", "launch_duration", "gravity")
         for name in positive:
             value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
+            if not (is_finite_number(value) and value > 0):
                 raise ValueError(f"GaitParameters.{name} must be a positive number, got {value!r}")
         for name in ("step_length", "swing_height"):
             value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
+            if not (is_finite_number(value) and value >= 0):
                 raise ValueError(f"GaitParameters.{name} must be a non-negative number, got {value!r}")
-        if not (math.isfinite(self.step_width) and self.step_width > 0):
+        if not (is_finite_number(self.step_width) and self.step_width > 0):
             raise ValueError(f"GaitParameters.step_width must be a positive number, got {self.step_width!r}")
-        if self.com_height is not None and not (math.isfinite(self.com_height) and self.com_height > 0):
+        if self.com_height is not None and not (is_finite_number(self.com_height) and self.com_height > 0):
             raise ValueError(f"GaitParameters.com_height must be a positive number or None, got {self.com_height!r}")
-        a, b = self.placement_weights
-        if not (a >= 0 and b >= 0 and a + b > 0):
+        weights = real_pair(self.placement_weights)
+        if weights is None or not all(is_finite_number(w) and w >= 0 for w in weights) or sum(weights) <= 0:
             raise ValueError(
                 f"GaitParameters.placement_weights must be two non-negative weights, not both zero, "
                 f"got {self.placement_weights!r}"

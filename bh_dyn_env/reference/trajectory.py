@@ -18,6 +18,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from bh_dyn_env._checks import is_finite_number
 from bh_dyn_env.reference.ik import BipedSpec, IKError, WholeBodyIK
 from bh_dyn_env.reference.lipm import GaitParameters, plan_gait
 
@@ -160,7 +161,7 @@ def generate_reference(
             when the IK cannot reach the planned targets within the joint limits.
     """
     gait = GaitParameters() if gait is None else gait
-    if not (np.isfinite(dt) and dt > 0):
+    if not (is_finite_number(dt) and dt > 0):
         raise ValueError(f"dt must be a positive number, got {dt!r}")
     home = home_qpos(model, spec) if home is None else _checked_home(model, home)
     key = _key(model, spec, gait, dt, home)
@@ -172,7 +173,10 @@ def generate_reference(
 
 def _checked_home(model: mujoco.MjModel, home) -> np.ndarray:
     """``home`` as a float posture of the model, or a ValueError naming it."""
-    home = np.array(home, dtype=float)
+    try:
+        home = np.array(home, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"home must be a finite posture of shape ({model.nq},), got {home!r}") from error
     if home.shape != (model.nq,) or not np.isfinite(home).all():
         raise ValueError(f"home must be a finite posture of shape ({model.nq},), got shape {home.shape}")
     return home

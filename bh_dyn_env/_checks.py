@@ -1,0 +1,44 @@
+"""Argument checks shared by the package's constructors, so that a bad value gets a ValueError naming it.
+
+``math.isfinite`` and NumPy's conversions raise their own TypeError or ValueError on a string or
+``None``, naming neither the argument nor what it should be; these checks refuse such values
+with the same message as any other bad value.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+
+def is_finite_number(value: object) -> bool:
+    """Whether ``value`` is a finite real number: a Python or NumPy scalar, not a string or ``None``."""
+    return isinstance(value, numbers.Real) and math.isfinite(value)
+
+
+def real_pair(value: object) -> tuple[float, float] | None:
+    """``value`` unpacked as a pair of real numbers (NaN and infinities included), or None if it is not one."""
+    try:
+        first, second = value
+    except (TypeError, ValueError):
+        return None
+    return (first, second) if isinstance(first, numbers.Real) and isinstance(second, numbers.Real) else None
+
+
+def nonnegative_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
+    """``value`` (a number, or an array broadcastable to ``shape``) as a new float array of ``shape``.
+
+    Raises:
+        ValueError: Naming ``name``, if ``value`` is not numeric, does not broadcast to
+            ``shape``, or has an entry that is negative or not finite.
+    """
+    try:
+        array = np.broadcast_to(np.asarray(value, dtype=np.float64), shape)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{name} must be a number or an array of shape {shape}, got {value!r}") from error
+    if not (np.isfinite(array).all() and (array >= 0).all()):
+        raise ValueError(f"{name} must be finite and non-negative, got {value!r}")
+    return array.copy()
