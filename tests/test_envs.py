@@ -202,17 +202,19 @@ def test_observation_keywords():
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
-@pytest.mark.parametrize("case", ["one short", "batched", "nan", "inf"])
+@pytest.mark.parametrize("case", ["one short", "batched", "nan", "inf", "strings", "nones", "complex"])
 def test_bad_action_raises(env_id, case):
-    """Actions of the wrong shape or with NaN/inf raise a ValueError saying so."""
+    """Actions of the wrong shape, with NaN/inf or not of real numbers raise a ValueError saying so."""
     n = FACTS[env_id].action_size
     action, message = {
-        "one short": (np.zeros(n - 1), "shape"),
-        "batched": (np.zeros((2, n)), "shape"),
-        "nan": (np.full(n, np.nan), "finite"),
-        "inf": (np.r_[np.zeros(n - 1), np.inf], "finite"),
+        "one short": (np.zeros(n - 1, dtype=np.float32), "shape"),
+        "batched": (np.zeros((2, n), dtype=np.float32), "shape"),
+        "nan": (np.full(n, np.nan, dtype=np.float32), "finite"),
+        "inf": (np.r_[np.zeros(n - 1), np.inf].astype(np.float32), "finite"),
+        "strings": (["0.5"] * n, "real numbers"),
+        "nones": ([None] * n, "real numbers"),
+        "complex": (np.zeros(n, dtype=complex), "real numbers"),
     }[case]
-    action = action.astype(np.float32)
     env = make(env_id)
     env.reset(seed=0)
     with pytest.raises(ValueError, match=message):

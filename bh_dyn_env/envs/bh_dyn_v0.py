@@ -64,7 +64,8 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     ## Action Space
     The action space is a `Box(-1, 1, (14,), float32)`. An action is a normalised torque: the
     actuator's gear is its peak torque from Table II, so action $\pm 1$ gives the peak.
-    Actions outside $[-1, 1]$ are clipped, as MuJoCo's `ctrlrange` does.
+    Actions outside $[-1, 1]$ are clipped, as MuJoCo's `ctrlrange` does. An action of another shape,
+    not of real numbers, or with a NaN or infinite entry raises a `ValueError` that says which.
 
     | Num | Action                          | Control Min | Control Max | Torque range (N m) | Name (in corresponding XML file) | Joint | Type (Unit)  |
     | --- | ------------------------------- | ----------- | ----------- | ------------------ | -------------------------------- | ----- | ------------ |
@@ -401,6 +402,8 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
             action = np.asarray(action)
         if action.shape != self._action_shape:
             raise ValueError(f"action must have shape {self._action_shape}, got {action.shape}")
+        if action.dtype.kind not in "fiub":  # strings, objects and complex numbers are not torques
+            raise ValueError(f"action must hold real numbers, got dtype {action.dtype}")
         # One dot product finds NaN or inf; the exact test runs only if it overflowed.
         if not math.isfinite(action.dot(action)) and not np.isfinite(action).all():
             raise ValueError(f"action must be finite, got {action}")
