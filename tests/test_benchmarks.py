@@ -344,22 +344,38 @@ def test_rl_zoo3_files_hold_the_paper_presets():
         )
 
 
-def test_rl_zoo3_trains_with_the_shipped_file(tmp_path):
-    """rl-zoo3 trains SAC on bh-dyn-v0 from the package's file, as benchmarks/README.md shows."""
+def train_with_rl_zoo3(algo: str, folder: Path, *hyperparams: str) -> tuple[str, Path]:
+    """Train ``algo`` on bh-dyn-v0 for 150 steps with rl-zoo3 and the package's file; stdout and the saved model."""
     from importlib.resources import files
 
-    conf = files("bh_dyn_env") / "hyperparams" / "sac.yml"
+    conf = files("bh_dyn_env") / "hyperparams" / f"{algo}.yml"
     command = [
-        sys.executable, "-m", "rl_zoo3.train", "--algo", "sac", "--env", "bh-dyn-v0", "--gym-packages", "bh_dyn_env",
-        "--conf-file", str(conf), "-n", "150", "--hyperparams", "learning_starts:100", "batch_size:16",
-        "--eval-freq", "-1", "--save-freq", "-1", "-f", str(tmp_path), "--seed", "0", "--device", "cpu",
+        sys.executable, "-m", "rl_zoo3.train", "--algo", algo, "--env", "bh-dyn-v0", "--gym-packages", "bh_dyn_env",
+        "--conf-file", str(conf), "-n", "150", "--hyperparams", "learning_starts:100", "batch_size:16", *hyperparams,
+        "--eval-freq", "-1", "--save-freq", "-1", "-f", str(folder), "--seed", "0", "--device", "cpu",
     ]  # fmt: skip
-    result = subprocess.run(command, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    result = subprocess.run(command, capture_output=True, text=True, timeout=600, cwd=folder)
     assert result.returncode == 0, result.stderr[-3000:]
-    assert "learning_starts" in result.stdout and "Saving to" in result.stdout
+    (saved,) = (folder / algo).glob("bh-dyn-v0_*/bh-dyn-v0.zip")
+    return result.stdout, saved
+
+
+def test_rl_zoo3_trains_with_the_shipped_file(tmp_path):
+    """rl-zoo3 trains SAC on bh-dyn-v0 from the package's file, as benchmarks/README.md shows."""
     from stable_baselines3 import SAC
 
-    (saved,) = (tmp_path / "sac").glob("bh-dyn-v0_*/bh-dyn-v0.zip")
+    stdout, saved = train_with_rl_zoo3("sac", tmp_path)
+    assert "learning_starts" in stdout and "Saving to" in stdout
     model = SAC.load(saved, device="cpu")
     assert (model.learning_starts, model.batch_size, model.num_timesteps) == (100, 16, 150)  # the overrides
     assert model.buffer_size == 1_000_000 and model.learning_rate == 3e-4  # the file's SB3 defaults
+
+
+def test_rl_zoo3_runs_exp1_no_noise_arm(tmp_path):
+    """TD3 from the package's file with benchmarks/README.md's no-noise override explores without noise."""
+    from stable_baselines3 import TD3
+
+    stdout, saved = train_with_rl_zoo3("td3", tmp_path, "noise_std:0.0")
+    assert "Applying normal noise with std 0.0" in stdout
+    noise = TD3.load(saved, device="cpu").action_noise
+    assert noise is not None and np.array_equal(noise(), np.zeros(14))
