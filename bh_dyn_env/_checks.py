@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -42,3 +44,19 @@ def nonnegative_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> np
     if not (np.isfinite(array).all() and (array >= 0).all()):
         raise ValueError(f"{name} must be finite and non-negative, got {value!r}")
     return array.copy()
+
+
+def resolve_xml(xml_file: object, folder: Path) -> Path:
+    """``xml_file`` as an existing path as given, else as a file of ``folder``.
+
+    Raises:
+        ValueError: Naming ``xml_file``, if it is not a path or names no existing file.
+    """
+    if not isinstance(xml_file, (str, os.PathLike)):
+        raise ValueError(f"xml_file must be a path or a file name, got {xml_file!r}")
+    path = Path(xml_file).expanduser()
+    if not path.is_file() and not path.is_absolute():
+        path = folder / path
+    if not path.is_file():
+        raise ValueError(f"xml_file {str(xml_file)!r} does not exist")
+    return path

@@ -301,7 +301,8 @@ def test_physics_divergence_ends_the_episode(tmp_path, monkeypatch):
     assert not env.unwrapped.is_healthy
 
 
-def test_constructor_argument_errors():
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_constructor_argument_errors(env_id):
     """Bad keyword values raise a ValueError naming the argument."""
     cases = [
         ("efficiency_form", "fancy"),
@@ -320,7 +321,7 @@ def test_constructor_argument_errors():
     ]
     for name, value in cases:
         with pytest.raises(ValueError, match=name):
-            gym.make("bh-dyn-v0", **{name: value})
+            gym.make(env_id, **{name: value})
 
 
 def test_gait_keyword_accepts_fields():

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
-from pathlib import Path
 from typing import Literal
 
 import mujoco
@@ -14,7 +12,7 @@ from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.spaces import Box
 
 from bh_dyn_env import robot
-from bh_dyn_env._checks import is_finite_number, real_pair
+from bh_dyn_env._checks import is_finite_number, real_pair, resolve_xml
 from bh_dyn_env.reference import BipedSpec, GaitParameters
 from bh_dyn_env.reference.tracking import ReferenceTracker, name_ids
 from bh_dyn_env.rewards import EfficiencyReward, mechanical_power
@@ -26,24 +24,6 @@ DEFAULT_CAMERA_CONFIG = {
     "elevation": -10.0,
     "azimuth": 180.0,
 }
-# MuJoCo resets a diverged simulation to qpos0 and counts these warnings; we count it unhealthy.
-_DIVERGENCE_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-)
-
-
-def resolve_xml(xml_file: str | Path) -> Path:
-    """An existing path as given, else a file of the package's ``xml`` folder."""
-    if not isinstance(xml_file, (str, os.PathLike)):
-        raise ValueError(f"xml_file must be a path or a file name, got {xml_file!r}")
-    path = Path(xml_file).expanduser()
-    if not path.is_file() and not path.is_absolute():
-        path = robot.XML_DIR / path
-    if not path.is_file():
-        raise ValueError(f"xml_file {str(xml_file)!r} does not exist")
-    return path
 
 
 class BHDynEnv(MujocoEnv, utils.EzPickle):
@@ -86,7 +66,8 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
 
     Joint sign conventions, both legs: roll positive is abduction, yaw positive is toe-out,
     hip pitch positive is flexion, knee positive is flexion, ankle pitch positive is
-    dorsiflexion. The passive knee carries a spring (300 N m/rad about 0 rad).
+    dorsiflexion. The passive knee carries a spring (300 N m/rad about 0 rad) with damping
+    1 N m s/rad, so it does not ring; both knee hinges have an armature of 0.1, as the ankles.
 
     ## Observation Space
     The observation follows Table II, in this order (counts for the default arguments):
@@ -154,7 +135,8 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     ## Episode End
     #### Termination
     When the robot is unhealthy, if `terminate_when_unhealthy` is `True` (default): the waist
-    height leaves `healthy_z_range` (default $(0.8, 1.5)$ m) or the state is not finite.
+    height leaves `healthy_z_range` (default $(0.8, 1.5)$ m), or MuJoCo reset a diverged
+    simulation.
 
     #### Truncation
     After 3000 steps (30 s) through `max_episode_steps` of the registration. The reference
@@ -300,7 +282,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
             kwargs["camera_name"] = "track"  # Gymnasium's default free camera would not follow
         MujocoEnv.__init__(
             self,
-            str(resolve_xml(xml_file)),
+            str(resolve_xml(xml_file, robot.XML_DIR)),  # a name, else one of the package's files
             frame_skip,
             observation_space=None,
             default_camera_config=default_camera_config,

@@ -9,6 +9,7 @@ import numpy as np
 from gymnasium import utils
 from gymnasium.envs.mujoco.humanoid_v5 import DEFAULT_CAMERA_CONFIG
 
+from bh_dyn_env._checks import resolve_xml
 from bh_dyn_env.envs import humanoid_model
 from bh_dyn_env.envs.bh_dyn_v0 import BHDynEnv
 from bh_dyn_env.reference import GaitParameters
@@ -203,7 +204,7 @@ class HumanoidLIPMEnv(BHDynEnv):
         **kwargs,
     ):
         super().__init__(
-            xml_file=str(humanoid_model.resolve_xml(xml_file)),
+            xml_file=str(resolve_xml(xml_file, humanoid_model.ASSETS_DIR)),
             frame_skip=frame_skip,
             default_camera_config=default_camera_config,
             forward_reward_weight=forward_reward_weight,

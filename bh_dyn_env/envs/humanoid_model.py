@@ -15,6 +15,7 @@ import gymnasium
 import mujoco
 import numpy as np
 
+from bh_dyn_env._checks import resolve_xml
 from bh_dyn_env.reference import BipedSpec, GaitParameters
 
 ASSETS_DIR = Path(gymnasium.__file__).parent / "envs" / "mujoco" / "assets"
@@ -52,16 +53,6 @@ GAIT = GaitParameters(
 )
 
 
-def resolve_xml(xml_file: str | Path) -> Path:
-    """An existing path as given, else a file of Gymnasium's MuJoCo assets (as Humanoid-v5 does)."""
-    path = Path(xml_file).expanduser()
-    if not path.is_file() and not path.is_absolute():
-        path = ASSETS_DIR / path
-    if not path.is_file():
-        raise ValueError(f"xml_file {str(xml_file)!r} does not exist")
-    return path
-
-
 def build_model(xml_file: str | Path = XML_FILE) -> mujoco.MjModel:
     """Gymnasium's humanoid model with sole sites and a standing ``home`` keyframe.
 
@@ -70,7 +61,7 @@ def build_model(xml_file: str | Path = XML_FILE) -> mujoco.MjModel:
     Raises:
         ValueError: If the file is not a MuJoCo model with the humanoid's feet and leg joints.
     """
-    path = resolve_xml(xml_file)
+    path = resolve_xml(xml_file, ASSETS_DIR)  # a path, else one of Gymnasium's assets (as Humanoid-v5 takes)
     try:
         spec = mujoco.MjSpec.from_file(str(path))
         model = spec.compile()
