@@ -93,7 +93,7 @@ def default_conditions(env_id: str = "bh-dyn-v0") -> tuple[Condition, ...]:
         Condition("push_0.6", "0.6 m/s kick every 2 s", lambda env: Push(env, speed=0.6, interval=2.0)),
         Condition("friction_0.5", "floor friction x 0.5", lambda env: FrictionScale(env, scale=0.5)),
         Condition("mass_1.2", "link masses x 1.2", lambda env: MassScale(env, scale=1.2)),
-        Condition("actuator_noise_0.1", "actuator noise, 10% of the torque range", _action_noise(0.1)),
+        Condition("actuator_noise_0.1", "actuator noise, 10% of the torque half-range", _action_noise(0.1)),
         Condition("obs_noise_0.05", "observation noise, std 0.05", lambda env: ObservationNoise(env, sigma=0.05)),
     )
     if env_id not in ROUGH_SCENE_ENVS:

@@ -13,7 +13,7 @@ points to the robot's left; :class:`GaitPlan` maps the samples to the world.
   weighs the CoM position and velocity errors with ``placement_weights = (a, b)``.
 
 The plan starts at rest in the home posture: a launch phase (double support) brings the CoM
-onto the periodic walking cycle, one transition step follows, and from the second step on
+onto the periodic walking cycle, two transition steps follow, and from the third step on
 the gait repeats every two steps, shifted forward by two step lengths.
 """
 
@@ -38,7 +38,8 @@ class GaitParameters:
 
     The defaults are the paper's (its code's T_sup, T_dbl, step, feet spacing, swing height
     and placement weights), except ``com_height``, which the paper does not state: 0.81 m is
-    the highest CoM plane at which our biped reaches 0.4 m steps within its joint limits.
+    the highest CoM plane at which our biped reaches 0.4 m steps within its joint limits; and
+    ``launch_duration``, ours, as the paper does not say how its gait starts from rest.
 
     Attributes:
         step_length: Forward distance between consecutive footholds (m).
@@ -95,7 +96,7 @@ class GaitParameters:
 class GaitPlan:
     """Task-space samples of the gait, every ``dt`` seconds, in the world frame.
 
-    The first ``periodic_start`` samples are the launch and the transition step; samples
+    The first ``periodic_start`` samples are the launch and the two transition steps; samples
     from ``periodic_start`` on form one period of ``period`` samples that repeats, each
     repetition shifted by ``stride``.
 

@@ -19,7 +19,8 @@
     <motor ctrlrange="-1 1" ctrllimited="true"/>
     <default class="knee">
       <!-- The knee link between the two knee hinges is light; the geared motors' reflected
-           inertia keeps its mode slow enough for 100 Hz control. -->
+           inertia keeps its mode slow enough for 100 Hz control. The passive knee's spring
+           gets damping 1 so that it does not ring. -->
       <joint armature="0.1"/>
     </default>
     <default class="ankle">
