@@ -302,6 +302,18 @@ def test_physics_divergence_ends_the_episode(tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
+def test_reset_observation_holds_contact_forces(env_id):
+    """The first observation's cfrc_ext rows are the reset state's contact forces, as after every step."""
+    env = gym.make(env_id)
+    obs, _ = env.reset(seed=0)
+    base = env.unwrapped
+    mujoco.mj_rnePostConstraint(base.model, base.data)
+    forces = base.data.cfrc_ext[FACTS[env_id].first_observed_body :].ravel()
+    assert np.abs(forces).max() > 100.0  # the robot stands on the floor
+    np.testing.assert_array_equal(obs[-forces.size :], forces)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
 def test_constructor_argument_errors(env_id):
     """Bad keyword values raise a ValueError naming the argument."""
     cases = [

@@ -87,7 +87,8 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     in front (457). The `include_*_in_observation` arguments drop components, and
     `include_gait_phase_in_observation=True` appends $(\sin\phi, \cos\phi)$ of the reference
     gait phase, which the reward depends on but Table II leaves out. `env.observation_structure`
-    gives the size of each component.
+    gives the size of each component. `cfrc_ext` is computed after every step and at reset,
+    so the first observation holds the contact forces of the standing robot too.
 
     ## Rewards
     The reward is $R = R_f + R_h + R_r + R_e + R_c$, the terms of the paper's Eq. 6 plus a
@@ -461,6 +462,8 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         qvel = self.init_qvel + self.np_random.uniform(low=noise_low, high=noise_high, size=self.model.nv)
         qpos[3:7] /= np.linalg.norm(qpos[3:7])
         self.set_state(qpos, qvel)
+        if self._include_cfrc_ext_in_observation:
+            mujoco.mj_rnePostConstraint(self.model, self.data)  # as after each step: the first cfrc_ext is not zeros
         self._step_index = 0
         self._measured = self._tracker.measure()
         self._com = self._measured[0:3].tolist()

@@ -78,7 +78,8 @@ class HumanoidLIPMEnv(BHDynEnv):
     `exclude_current_positions_from_observation=False` adds the torso's $x, y$ in front
     (350), the `include_*_in_observation` arguments drop components, and
     `include_gait_phase_in_observation=True` appends $(\sin\phi, \cos\phi)$ of the reference
-    gait phase. `env.observation_structure` gives the size of each component.
+    gait phase. `env.observation_structure` gives the size of each component. `cfrc_ext` is
+    computed at reset as after every step; `Humanoid-v5`'s first observation has zeros there.
 
     ## Rewards
     The reward is $R = R_f + R_h + R_r + R_e + R_c$, with the terms and default weights of
