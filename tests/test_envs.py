@@ -155,6 +155,71 @@ def test_reward_decomposition(env_id):
     env.close()
 
 
+WEIGHTS = {
+    "forward_reward_weight": 3.0, "healthy_reward": 2.0, "robustness_reward_weight": 7.0, "com_tracking_weight": 0.5,
+    "feet_tracking_weight": 0.3, "joint_tracking_weight": 0.2, "efficiency_reward_weight": 1.5,
+    "ctrl_cost_weight": 0.05, "efficiency_epsilon": 0.01,
+}  # fmt: skip
+
+
+def whole_body_com(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    mass = model.body_mass[1:, None]
+    return (mass * data.xipos[1:]).sum(axis=0) / mass.sum()
+
+
+@pytest.mark.parametrize("efficiency_form", ["bounded", "paper"])
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_reward_terms_follow_the_card(env_id, efficiency_form):
+    """Each reward_* term, recomputed from MjData, the reference and the card's formulas, matches info."""
+    w = WEIGHTS
+    env = make(env_id, efficiency_form=efficiency_form, **w)
+    base = env.unwrapped
+    model, data, dt = base.model, base.data, base.dt
+    forward = np.array(base.biped_spec.forward)
+    robot_weight = model.body_mass[1:].sum() * np.linalg.norm(model.opt.gravity)
+    joints = [model.joint(name).qposadr[0] for name in base.tracked_joints]
+    low, high = base._healthy_z_range
+    env.reset(seed=3)
+    rng = np.random.default_rng(3)
+    for k in range(1, 31):
+        com_before = whole_body_com(model, data)
+        action = rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32)
+        _, _, terminated, _, info = env.step(action)
+        com = whole_body_com(model, data)
+        dx, dy, _ = displacement = com - com_before
+        feet = np.array([data.site(name).xpos for name in base.biped_spec.feet])
+        power = np.sum(np.abs(data.qfrc_actuator * data.qvel))
+        squared_errors = (
+            np.sum((com - base.reference.com[k]) ** 2),
+            np.sum((feet - base.reference.feet[k]) ** 2),
+            np.sum((data.qpos[joints] - base.reference.qpos[k, joints]) ** 2),
+        )
+        tracking = np.dot(
+            (w["com_tracking_weight"], w["feet_tracking_weight"], w["joint_tracking_weight"]), squared_errors
+        )
+        if efficiency_form == "bounded":
+            transport = robot_weight * np.hypot(dx, dy)
+            efficiency = w["efficiency_reward_weight"] * transport / (transport + power * dt + w["efficiency_epsilon"])
+        else:
+            efficiency = w["efficiency_reward_weight"] * (dx * dx + dy * dy) / (power + w["efficiency_epsilon"])
+        expected = {
+            "reward_forward": w["forward_reward_weight"] * displacement.dot(forward) / dt,
+            "reward_survive": w["healthy_reward"] if low < data.qpos[2] < high else 0.0,
+            "reward_robustness": -0.5 * w["robustness_reward_weight"] * tracking,
+            "reward_efficiency": efficiency,
+            "reward_ctrl": -w["ctrl_cost_weight"]
+            * np.sum(np.clip(action.astype(float), base.action_space.low, base.action_space.high) ** 2),
+            "mechanical_energy": power * dt,
+        }
+        for key, value in expected.items():
+            assert info[key] == pytest.approx(value, rel=1e-9, abs=1e-12), (key, k)
+        np.testing.assert_allclose(info["tracking_error"], squared_errors, rtol=1e-9, atol=1e-15)
+        if terminated:
+            break
+    assert k >= 10 and info["reward_survive"] == (0.0 if terminated else w["healthy_reward"])
+    env.close()
+
+
 @pytest.mark.parametrize("mo_id", MO_IDS)
 def test_scalar_is_unit_scalarization_of_vector(mo_id):
     """The scalar twin's reward equals LinearReward(MO env, weight=[1, 1, 1])."""
