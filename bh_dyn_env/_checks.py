@@ -47,16 +47,21 @@ def nonnegative_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> np
 
 
 def resolve_xml(xml_file: object, folder: Path) -> Path:
-    """``xml_file`` as an existing path as given, else as a file of ``folder``.
+    """The absolute path of the model ``xml_file`` names, in Gymnasium's manner.
+
+    A path that is absolute, starts from the home folder (``~``) or starts with ``.`` is the
+    user's; any other names a file of ``folder`` when there is one (so a file of the same name
+    in the working folder never replaces a default), else a file relative to the working folder.
 
     Raises:
         ValueError: Naming ``xml_file``, if it is not a path or names no existing file.
     """
-    if not isinstance(xml_file, (str, os.PathLike)):
+    given = os.fspath(xml_file) if isinstance(xml_file, (str, os.PathLike)) else None
+    if not isinstance(given, str):
         raise ValueError(f"xml_file must be a path or a file name, got {xml_file!r}")
-    path = Path(xml_file).expanduser()
-    if not path.is_file() and not path.is_absolute():
+    path = Path(given).expanduser()
+    if not (path.is_absolute() or given.startswith((".", "~"))) and (folder / path).is_file():
         path = folder / path
     if not path.is_file():
-        raise ValueError(f"xml_file {str(xml_file)!r} does not exist")
-    return path
+        raise ValueError(f"xml_file {given!r} does not exist")
+    return path.absolute()

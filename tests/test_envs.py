@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pickle
+import shutil
 import subprocess
 import sys
 import warnings
@@ -410,6 +411,24 @@ def test_gait_keyword_accepts_fields():
         gym.make("bh-dyn-v0", gait={"step_lenght": 0.3})
     with pytest.raises(ValueError, match="single_support"):
         gym.make("bh-dyn-v0", gait={"single_support": -0.8})
+
+
+def test_xml_file_names_resolve_from_any_working_folder(tmp_path, monkeypatch):
+    """A bare name is the package's file even beside one of that name; relative paths are the user's."""
+    from bh_dyn_env import robot
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "scene.xml").write_text("<mujoco/>")  # a decoy beside the user's code
+    mine = tmp_path / "models"
+    shutil.copytree(robot.XML_DIR, mine)
+    spec = mujoco.MjSpec.from_file(str(mine / "scene.xml"))
+    spec.option.timestep = 0.004  # dt 0.02: the user's copy is recognisable
+    (mine / "scene.xml").write_text(spec.to_xml())
+    assert gym.make("bh-dyn-v0").unwrapped.dt == pytest.approx(0.01)
+    for name in ("models/scene.xml", "./models/scene.xml", str(mine / "scene.xml")):
+        assert gym.make("bh-dyn-v0", xml_file=name).unwrapped.dt == pytest.approx(0.02), name
+    with pytest.raises(ValueError, match="no body named waist"):  # the decoy, asked for by ./
+        gym.make("bh-dyn-v0", xml_file="./scene.xml")
 
 
 def test_invalid_xml_raises(tmp_path):

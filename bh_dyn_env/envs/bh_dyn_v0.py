@@ -146,7 +146,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     ## Arguments
     | Parameter                                    | Type                    | Default            | Description |
     | -------------------------------------------- | ----------------------- | ------------------ | ----------- |
-    | `xml_file`                                   | **str**                 | `"scene.xml"`      | Path to a MuJoCo model, or a file of the package's `xml` folder; it must name the bodies, sites, joints and keyframe of `bh_dyn_env.robot` |
+    | `xml_file`                                   | **str**                 | `"scene.xml"`      | A file of the package's `xml` folder, else a path (`./` for the working folder's file of the same name); it must name the bodies, sites, joints and keyframe of `bh_dyn_env.robot` |
     | `frame_skip`                                 | **int**                 | `5`                | Physics steps (0.002 s) per environment step |
     | `default_camera_config`                      | **dict**                | see code           | Free-camera settings, used with `camera_id=-1` (by default the model's `track` camera renders) |
     | `forward_reward_weight`                      | **float**               | `10`               | $K_f$ |

@@ -137,7 +137,7 @@ class HumanoidLIPMEnv(BHDynEnv):
     ## Arguments
     | Parameter                                    | Type                    | Default            | Description |
     | -------------------------------------------- | ----------------------- | ------------------ | ----------- |
-    | `xml_file`                                   | **str**                 | `"humanoid.xml"`   | Path to a MuJoCo model, or a file of Gymnasium's MuJoCo assets; it must have the bodies, joints and spherical feet of Gymnasium's humanoid |
+    | `xml_file`                                   | **str**                 | `"humanoid.xml"`   | A file of Gymnasium's MuJoCo assets, else a path (`./` for the working folder's file of the same name); it must have the bodies, joints and spherical feet of Gymnasium's humanoid |
     | `frame_skip`                                 | **int**                 | `5`                | Physics steps (0.003 s) per environment step |
     | `default_camera_config`                      | **dict**                | `Humanoid-v5`'s    | Free-camera settings, used with `camera_id=-1` (by default the model's `track` camera renders) |
     | `forward_reward_weight`                      | **float**               | `10`               | $K_f$ |
