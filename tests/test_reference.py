@@ -65,10 +65,9 @@ def test_com_continuous_at_support_switches(plan):
 
 
 def test_ik_replay_matches_targets(bh_model, reference):
-    """Replayed kinematically, the soles land within 5 mm and the CoM within 1 cm of the targets."""
+    """Replayed kinematically, the soles and the CoM lie within 1e-5 m of their targets."""
     worst_feet, worst_com = replay_errors(bh_model, robot.BIPED_SPEC, reference)
-    assert worst_feet < 5e-3 and worst_com < 1e-2
-    assert worst_feet < 1e-5 and worst_com < 1e-5  # what the LM solver actually reaches
+    assert worst_feet < 1e-5 and worst_com < 1e-5
 
 
 def test_replay_errors_measure_a_displaced_target(bh_model, reference):
@@ -131,6 +130,24 @@ def test_extends_periodically(reference):
     step = np.abs(np.diff(long.com, axis=0)).max()
     assert step < 1.0 * DT  # no jump at any wrap: under 1 m/s between samples
     assert long.com[-1, 1] > 30 * 0.35  # keeps walking forward
+
+
+def test_reference_arrays_are_read_only(bh_model, reference):
+    """A reference, shared by every env of the process, cannot be changed in place, nor its extension."""
+    shared = generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(), DT)
+    assert generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(), DT) is shared
+    for trajectory in (shared, reference, shared.extended(100), shared.extended(2000)):
+        for name in ("com", "feet", "qpos", "stance", "stride"):
+            with pytest.raises(ValueError, match="read-only"):
+                getattr(trajectory, name)[0] += 1
+
+
+def test_gait_parameters_hold_plain_values():
+    """NumPy scalars and a list become floats and a tuple: equal gaits compare, hash and fingerprint alike."""
+    given = GaitParameters(step_length=np.float32(0.25), single_support=np.int64(1), placement_weights=[4, 6])
+    assert given == GaitParameters(step_length=float(np.float32(0.25)), single_support=1.0)
+    assert hash(given) == hash(GaitParameters(step_length=0.25, single_support=1.0))
+    assert type(given.step_length) is float and given.placement_weights == (4.0, 6.0)
 
 
 def test_cache_equals_regeneration(bh_model, reference):

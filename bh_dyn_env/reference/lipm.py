@@ -86,6 +86,14 @@ class GaitParameters:
                 f"GaitParameters.placement_weights must be two non-negative weights, not both zero, "
                 f"got {self.placement_weights!r}"
             )
+        # Plain floats and a tuple, whatever the caller's types (NumPy scalars, a YAML list): the
+        # parameters compare, hash and fingerprint by value.
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if field.name == "placement_weights":
+                object.__setattr__(self, field.name, tuple(float(w) for w in weights))
+            elif value is not None:
+                object.__setattr__(self, field.name, float(value))
 
     def replace(self, **changes) -> GaitParameters:
         """Return a copy with some fields changed."""

@@ -38,7 +38,8 @@ class ReferenceTrajectory:
     """Reference CoM, feet and posture every ``dt`` seconds, from rest in the home posture.
 
     Samples ``periodic_start`` to ``periodic_start + period - 1`` form one gait period (two
-    steps); :meth:`extended` repeats it, shifted by ``stride`` each time.
+    steps); :meth:`extended` repeats it, shifted by ``stride`` each time. The arrays are
+    read-only: one trajectory serves every environment of a process that asks for it.
 
     Attributes:
         dt: Sampling period (s).
@@ -63,6 +64,12 @@ class ReferenceTrajectory:
     stride: np.ndarray
     root_qpos: int
     key: str
+
+    def __post_init__(self) -> None:
+        for name in _ARRAYS:
+            view = np.asarray(getattr(self, name)).view()
+            view.setflags(write=False)
+            object.__setattr__(self, name, view)
 
     def __len__(self) -> int:
         return len(self.com)
@@ -163,6 +170,7 @@ def generate_reference(
     gait = GaitParameters() if gait is None else gait
     if not (is_finite_number(dt) and dt > 0):
         raise ValueError(f"dt must be a positive number, got {dt!r}")
+    dt = float(dt)
     home = home_qpos(model, spec) if home is None else _checked_home(model, home)
     key = _key(model, spec, gait, dt, home)
     if not use_cache:
