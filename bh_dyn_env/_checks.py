@@ -17,8 +17,13 @@ from numpy.typing import ArrayLike
 
 
 def is_finite_number(value: object) -> bool:
-    """Whether ``value`` is a finite real number: a Python or NumPy scalar, not a string or ``None``."""
-    return isinstance(value, numbers.Real) and math.isfinite(value)
+    """Whether ``value`` is a finite real number: a Python or NumPy scalar, not a bool, string or ``None``."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def is_flag(value: object) -> bool:
+    """Whether ``value`` is a bool (Python's or NumPy's): a string such as ``"False"`` is not."""
+    return isinstance(value, (bool, np.bool_))
 
 
 def real_pair(value: object) -> tuple[float, float] | None:

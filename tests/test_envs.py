@@ -396,6 +396,12 @@ def test_constructor_argument_errors(env_id):
         ("gait", 0.4),
         ("xml_file", "no_such_model.xml"),
         ("xml_file", None),
+        ("frame_skip", True),
+        ("healthy_reward", True),
+        ("use_reference", "False"),
+        ("terminate_when_unhealthy", "no"),
+        ("include_cinert_in_observation", None),
+        ("exclude_current_positions_from_observation", 0),
     ]
     for name, value in cases:
         with pytest.raises(ValueError, match=name):

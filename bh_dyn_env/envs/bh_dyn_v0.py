@@ -12,7 +12,7 @@ from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.spaces import Box
 
 from bh_dyn_env import robot
-from bh_dyn_env._checks import is_finite_number, real_pair, resolve_xml
+from bh_dyn_env._checks import is_finite_number, is_flag, real_pair, resolve_xml
 from bh_dyn_env.reference import BipedSpec, GaitParameters
 from bh_dyn_env.reference.tracking import ReferenceTracker, name_ids
 from bh_dyn_env.rewards import EfficiencyReward, mechanical_power
@@ -475,8 +475,9 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
 
 def _check_arguments(arguments: dict) -> None:
     """Raise a ValueError that names the first bad constructor argument."""
-    if not (isinstance(arguments["frame_skip"], (int, np.integer)) and arguments["frame_skip"] >= 1):
-        raise ValueError(f"frame_skip must be a positive integer, got {arguments['frame_skip']!r}")
+    frame_skip = arguments["frame_skip"]
+    if not (isinstance(frame_skip, (int, np.integer)) and not is_flag(frame_skip) and frame_skip >= 1):
+        raise ValueError(f"frame_skip must be a positive integer, got {frame_skip!r}")
     weights = ("forward_reward_weight", "healthy_reward", "robustness_reward_weight", "com_tracking_weight",
                "feet_tracking_weight", "joint_tracking_weight", "efficiency_reward_weight", "ctrl_cost_weight",
                "reset_noise_scale")  # fmt: skip
@@ -486,6 +487,12 @@ def _check_arguments(arguments: dict) -> None:
             raise ValueError(f"{name} must be a finite number, got {value!r}")
     if arguments["reset_noise_scale"] < 0:
         raise ValueError(f"reset_noise_scale must be non-negative, got {arguments['reset_noise_scale']!r}")
+    flags = ("use_reference", "terminate_when_unhealthy", "exclude_current_positions_from_observation",
+             "include_cinert_in_observation", "include_cvel_in_observation", "include_qfrc_actuator_in_observation",
+             "include_cfrc_ext_in_observation", "include_gait_phase_in_observation")  # fmt: skip
+    for name in flags:
+        if not is_flag(arguments[name]):
+            raise ValueError(f"{name} must be True or False, got {arguments[name]!r}")
     z_range = real_pair(arguments["healthy_z_range"])
     if z_range is None or not z_range[0] < z_range[1]:
         raise ValueError(f"healthy_z_range must be (low, high) with low < high, got {arguments['healthy_z_range']!r}")
