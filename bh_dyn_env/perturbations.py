@@ -14,26 +14,28 @@ from __future__ import annotations
 
 import math
 import zlib
-from collections.abc import Sequence
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 
-from bh_dyn_env._checks import is_finite_number, nonnegative_array
+from bh_dyn_env._checks import is_finite_number, nonnegative_array, real_pair
 
 __all__ = ["FrictionScale", "MassScale", "ObservationNoise", "Push", "RoughTerrain"]
 
 Scale = float | tuple[float, float]
 
 
-def _check_scale(name: str, scale: Scale) -> None:
-    """Raise a ValueError unless ``scale`` is a positive number or an ordered positive pair."""
-    values = scale if isinstance(scale, Sequence) else (scale,)
-    if len(values) not in (1, 2) or not all(is_finite_number(v) and v > 0 for v in values):
+def _checked_scale(name: str, scale: Scale) -> float | tuple[float, float]:
+    """``scale`` as a positive float or an ordered pair of them (from a list or an array too)."""
+    if is_finite_number(scale) and scale > 0:
+        return float(scale)
+    pair = real_pair(scale)
+    if pair is None or not all(is_finite_number(v) and v > 0 for v in pair):
         raise ValueError(f"{name} must be a positive number or a (low, high) pair of them, got {scale!r}")
-    if len(values) == 2 and values[0] > values[1]:
+    if pair[0] > pair[1]:
         raise ValueError(f"{name} must be (low, high) with low <= high, got {scale!r}")
+    return float(pair[0]), float(pair[1])
 
 
 class _SeededWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -55,7 +57,7 @@ class _SeededWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self._rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(self._tag,)))
 
     def _sample(self, scale: Scale, size: int | None = None) -> float | np.ndarray:
-        if isinstance(scale, Sequence):
+        if isinstance(scale, tuple):
             return self._rng.uniform(scale[0], scale[1], size)
         return scale if size is None else np.full(size, float(scale))
 
@@ -84,7 +86,9 @@ class Push(_SeededWrapper):
             raise ValueError(f"interval must be a positive number, got {interval!r}")
         super().__init__(env, speed=speed, interval=interval, root_body=root_body)
         base = env.unwrapped
-        name = root_body if root_body is not None else base.biped_spec.root_body
+        name = root_body if root_body is not None else _default_root_body(base)
+        if not isinstance(name, str):
+            raise ValueError(f"root_body must be a body name, got {name!r}")
         body = mujoco.mj_name2id(base.model, mujoco.mjtObj.mjOBJ_BODY, name)
         joint = base.model.body_jntadr[body] if body >= 0 else -1
         if joint < 0 or base.model.jnt_type[joint] != mujoco.mjtJoint.mjJNT_FREE:
@@ -110,13 +114,21 @@ class Push(_SeededWrapper):
         return result
 
 
+def _default_root_body(base: gym.Env) -> str:
+    """The root body of a package env's biped; other envs must name theirs."""
+    spec = getattr(base, "biped_spec", None)
+    if spec is None:
+        raise ValueError(f"root_body is needed: {type(base).__name__} has no biped_spec to take it from")
+    return spec.root_body
+
+
 class _ModelScale(_SeededWrapper):
     """Scales a model field from its nominal value at every reset."""
 
     def __init__(self, env: gym.Env, scale: Scale, name: str):
-        _check_scale(name, scale)
+        checked = _checked_scale(name, scale)
         super().__init__(env, scale=scale)
-        self._scale = scale
+        self._scale = checked
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         self._reseed(seed)

@@ -9,6 +9,7 @@ from numpy.typing import ArrayLike
 
 from bh_dyn_env._checks import is_finite_number, nonnegative_array
 from bh_dyn_env.reference import BipedSpec, GaitParameters
+from bh_dyn_env.reference.lipm import as_gait
 from bh_dyn_env.reference.tracking import ReferenceTracker
 
 __all__ = ["ActionNoise", "LIPMTrackingReward"]
@@ -73,7 +74,9 @@ class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def step(self, action):
         """Step the environment with the action plus noise, clipped to the action space."""
-        action = np.asarray(action, dtype=np.float64)
+        action = np.asarray(action)
+        if action.dtype.kind not in "fiub":  # strings, objects and complex numbers are not actions
+            raise ValueError(f"action must hold real numbers, got dtype {action.dtype}")
         if action.shape != self._scale.shape:
             raise ValueError(f"action must have shape {self._scale.shape}, got {action.shape}")
         noisy = action + self._scale * self._noise_rng.standard_normal(self._scale.shape)
@@ -122,8 +125,9 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
             and ``dt``).
         spec: The biped's root body, right and left foot frames (sites or bodies), leg joints
             (both moved by the IK and tracked) and walking direction.
-        gait: Gait parameters; every duration must be a whole multiple of the env's ``dt``.
-            The paper's by default, which suit a 0.01 s control period.
+        gait: Gait parameters, or a dict of fields changing the defaults; every duration must
+            be a whole multiple of the env's ``dt``. The paper's by default, which suit a
+            0.01 s control period.
         home: The posture the reference starts from; by default ``spec.keyframe`` (``qpos0``
             without one).
         robustness_reward_weight: $K_r$.
@@ -141,7 +145,7 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self,
         env: gym.Env,
         spec: BipedSpec,
-        gait: GaitParameters | None = None,
+        gait: GaitParameters | dict | None = None,
         home: ArrayLike | None = None,
         robustness_reward_weight: float = 20.0,
         com_tracking_weight: float = 0.02,
@@ -164,6 +168,9 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
             raise ValueError(f"env must be a MuJoCo environment (with model, data and dt), got {base!r}")
         if hasattr(base, "reward_space"):
             raise ValueError("env must be single-objective; its unwrapped env declares a reward_space")
+        if not isinstance(spec, BipedSpec):
+            raise ValueError(f"spec must be a BipedSpec, got {spec!r}")
+        gait = as_gait(gait, GaitParameters())
         weights = {
             "robustness_reward_weight": robustness_reward_weight,
             "com_tracking_weight": com_tracking_weight,
@@ -173,9 +180,7 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         for name, value in weights.items():
             if not is_finite_number(value):
                 raise ValueError(f"{name} must be a finite number, got {value!r}")
-        self._tracker = ReferenceTracker(
-            base.model, base.data, spec, spec.leg_joints, GaitParameters() if gait is None else gait, base.dt, home=home
-        )
+        self._tracker = ReferenceTracker(base.model, base.data, spec, spec.leg_joints, gait, base.dt, home=home)
         self.reference = self._tracker.reference
         # -K_r / 2 times the inner weights, applied to [CoM, feet, joints] errors in one product.
         self._error_weights = (

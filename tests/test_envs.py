@@ -268,7 +268,7 @@ def test_observation_keywords():
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
-@pytest.mark.parametrize("case", ["one short", "batched", "nan", "inf", "strings", "nones", "complex"])
+@pytest.mark.parametrize("case", ["one short", "batched", "nan", "inf", "strings", "nones", "complex", "none"])
 def test_bad_action_raises(env_id, case):
     """Actions of the wrong shape, with NaN/inf or not of real numbers raise a ValueError saying so."""
     n = FACTS[env_id].action_size
@@ -280,6 +280,7 @@ def test_bad_action_raises(env_id, case):
         "strings": (["0.5"] * n, "real numbers"),
         "nones": ([None] * n, "real numbers"),
         "complex": (np.zeros(n, dtype=complex), "real numbers"),
+        "none": (None, "real numbers"),
     }[case]
     env = make(env_id)
     env.reset(seed=0)

@@ -127,12 +127,28 @@ def test_rough_terrain_heights():
     assert max(ground(x, y) for x in np.linspace(-1, 1, 9) for y in np.linspace(2, 6, 9)) > 0.01
 
 
+def test_scales_and_push_accept_arrays_and_any_humanoid():
+    """A (low, high) NumPy array is a scale range, and Push kicks a named body of any MuJoCo env."""
+    env = FrictionScale(gym.make("bh-dyn-v0"), scale=np.array([0.5, 0.6]))
+    nominal = env.unwrapped.model.geom_friction[:, 0].copy()
+    env.reset(seed=0)
+    ratio = env.unwrapped.model.geom_friction[:, 0] / nominal
+    assert 0.5 <= ratio[0] <= 0.6 and np.allclose(ratio, ratio[0])
+    push = Push(gym.make("Humanoid-v5"), speed=1.0, interval=0.015, root_body="torso")
+    push.reset(seed=0)
+    push.step(np.zeros(17, dtype=np.float32))
+    assert np.hypot(*push.unwrapped.data.qvel[:2]) > 0.5
+
+
 @pytest.mark.parametrize(
     "factory, message",
     [
         (lambda: Push(gym.make("bh-dyn-v0"), speed=-1.0), "speed"),
         (lambda: Push(gym.make("bh-dyn-v0"), interval=0.0), "interval"),
         (lambda: Push(gym.make("bh-dyn-v0"), root_body="right_foot"), "root_body"),
+        (lambda: Push(gym.make("bh-dyn-v0"), root_body=3), "root_body"),
+        (lambda: Push(gym.make("Humanoid-v5")), "root_body"),
+        (lambda: FrictionScale(gym.make("bh-dyn-v0"), scale=(1.0,)), "scale"),
         (lambda: FrictionScale(gym.make("bh-dyn-v0"), scale=(1.5, 0.5)), "scale"),
         (lambda: MassScale(gym.make("bh-dyn-v0"), scale=0.0), "scale"),
         (lambda: Push(gym.make("bh-dyn-v0"), speed=None), "speed"),

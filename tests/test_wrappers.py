@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium as gym
 import mo_gymnasium as mo_gym
 import mujoco
@@ -10,7 +12,7 @@ import pytest
 from gymnasium.spaces import Box, Discrete
 
 from bh_dyn_env.envs import humanoid_model
-from bh_dyn_env.reference import BipedSpec
+from bh_dyn_env.reference import BipedSpec, GaitParameters
 from bh_dyn_env.wrappers import ActionNoise, LIPMTrackingReward
 
 DRAWS = 10_000
@@ -177,12 +179,14 @@ def test_unbounded_or_discrete_actions_are_refused(space):
         ActionNoise(env)
 
 
-def test_wrong_action_shape_is_named():
-    """An action of the wrong shape raises a ValueError naming the shapes."""
+def test_wrong_action_is_named():
+    """An action of the wrong shape, or not of numbers, raises a ValueError saying which."""
     env = ActionNoise(RecordingEnv())
     env.reset(seed=0)
     with pytest.raises(ValueError, match="shape"):
         env.step(np.zeros(3, dtype=np.float32))
+    with pytest.raises(ValueError, match="real numbers"):
+        env.step(["0.5"] * env.action_space.shape[0])
 
 
 # --------------------------------------------------------------------------- LIPMTrackingReward
@@ -276,3 +280,21 @@ def test_tracking_wrapper_arguments_are_validated():
         LIPMTrackingReward(gym.make("Humanoid-v5"), bad, gait)
     with pytest.raises(ValueError, match="home"):
         LIPMTrackingReward(gym.make("Humanoid-v5"), spec, gait, home=np.zeros(5))
+    with pytest.raises(ValueError, match="spec"):
+        LIPMTrackingReward(gym.make("Humanoid-v5"), None, gait)
+    with pytest.raises(ValueError, match="gait"):
+        LIPMTrackingReward(gym.make("Humanoid-v5"), spec, 0.4)
+    with pytest.raises(ValueError, match="step_lenght"):
+        LIPMTrackingReward(gym.make("Humanoid-v5"), spec, {"step_lenght": 0.3})
+
+
+def test_tracking_wrapper_takes_a_gait_dict():
+    """A dict of gait fields changes the paper's defaults, as the environments' gait keyword does."""
+    home = humanoid_model.home_posture(gym.make("Humanoid-v5").unwrapped.model)
+    paper = GaitParameters()
+    fields = {
+        name: value for name, value in dataclasses.asdict(humanoid_model.GAIT).items() if value != getattr(paper, name)
+    }
+    wrapped = LIPMTrackingReward(gym.make("Humanoid-v5"), humanoid_model.GYMNASIUM_SPEC, fields, home=home)
+    assert wrapped.reference.dt == pytest.approx(0.015)
+    assert wrapped.reference.stride[0] == pytest.approx(2 * humanoid_model.GAIT.step_length)

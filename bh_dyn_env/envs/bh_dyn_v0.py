@@ -14,6 +14,7 @@ from gymnasium.spaces import Box
 from bh_dyn_env import robot
 from bh_dyn_env._checks import is_finite_number, is_flag, real_pair, resolve_xml
 from bh_dyn_env.reference import BipedSpec, GaitParameters
+from bh_dyn_env.reference.lipm import as_gait
 from bh_dyn_env.reference.tracking import ReferenceTracker, name_ids
 from bh_dyn_env.rewards import EfficiencyReward, mechanical_power
 
@@ -267,7 +268,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         self._efficiency_epsilon = efficiency_epsilon
         self._ctrl_cost_weight = ctrl_cost_weight
         self._use_reference = use_reference
-        self.gait = _as_gait(gait, self.default_gait)
+        self.gait = as_gait(gait, self.default_gait)
         self._terminate_when_unhealthy = terminate_when_unhealthy
         self._healthy_z_range = healthy_z_range
         self._min_z, self._max_z = healthy_z_range
@@ -383,10 +384,10 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     def _check_action(self, action) -> np.ndarray:
         if type(action) is not np.ndarray:
             action = np.asarray(action)
-        if action.shape != self._action_shape:
-            raise ValueError(f"action must have shape {self._action_shape}, got {action.shape}")
         if action.dtype.kind not in "fiub":  # strings, objects and complex numbers are not torques
             raise ValueError(f"action must hold real numbers, got dtype {action.dtype}")
+        if action.shape != self._action_shape:
+            raise ValueError(f"action must have shape {self._action_shape}, got {action.shape}")
         # One dot product finds NaN or inf; the exact test runs only if it overflowed.
         if not math.isfinite(action.dot(action)) and not np.isfinite(action).all():
             raise ValueError(f"action must be finite, got {action}")
@@ -496,17 +497,3 @@ def _check_arguments(arguments: dict) -> None:
     z_range = real_pair(arguments["healthy_z_range"])
     if z_range is None or not z_range[0] < z_range[1]:
         raise ValueError(f"healthy_z_range must be (low, high) with low < high, got {arguments['healthy_z_range']!r}")
-
-
-def _as_gait(gait: GaitParameters | dict | None, default: GaitParameters) -> GaitParameters:
-    """The gait parameters from an instance, a dict of fields changing ``default`` (as YAML configs give) or None."""
-    if gait is None:
-        return default
-    if isinstance(gait, GaitParameters):
-        return gait
-    if isinstance(gait, dict):
-        unknown = set(gait) - set(GaitParameters.__dataclass_fields__)
-        if unknown:
-            raise ValueError(f"gait has no parameter {', '.join(sorted(unknown))}")
-        return default.replace(**gait)
-    raise ValueError(f"gait must be a GaitParameters, a dict of its fields or None, got {type(gait).__name__}")

@@ -100,6 +100,20 @@ class GaitParameters:
         return dataclasses.replace(self, **changes)
 
 
+def as_gait(gait: GaitParameters | dict | None, default: GaitParameters) -> GaitParameters:
+    """The gait parameters from an instance, a dict of fields changing ``default`` (as YAML configs give) or None."""
+    if gait is None:
+        return default
+    if isinstance(gait, GaitParameters):
+        return gait
+    if isinstance(gait, dict):
+        unknown = set(gait) - set(GaitParameters.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"gait has no parameter {', '.join(sorted(unknown))}")
+        return default.replace(**gait)
+    raise ValueError(f"gait must be a GaitParameters, a dict of its fields or None, got {type(gait).__name__}")
+
+
 @dataclass(frozen=True)
 class GaitPlan:
     """Task-space samples of the gait, every ``dt`` seconds, in the world frame.
