@@ -355,17 +355,22 @@ def test_healthy_reward_only_while_healthy():
     assert not 0.8 < env.unwrapped.data.qpos[2] < 1.5
 
 
-def test_physics_divergence_ends_the_episode(tmp_path, monkeypatch):
+@pytest.mark.parametrize("steps_before", [0, 1, 10])
+def test_physics_divergence_ends_the_episode(tmp_path, monkeypatch, steps_before):
     """MuJoCo resets a diverged simulation to qpos0; the env counts that unhealthy, not a fresh start."""
     monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT in the working folder
     env = gym.make("bh-dyn-v0", max_episode_steps=None)
     env.reset(seed=0)
-    env.step(np.zeros(14, dtype=np.float32))
+    hold = np.zeros(14, dtype=np.float32)
+    for _ in range(steps_before):
+        assert not env.step(hold)[2]
     env.unwrapped.data.qvel[:] = 1e12  # beyond MuJoCo's mjMAXVAL: it warns and resets the state
-    _, _, terminated, _, info = env.step(np.zeros(14, dtype=np.float32))
+    _, _, terminated, _, info = env.step(hold)
     assert env.unwrapped.data.warning[mujoco.mjtWarning.mjWARN_BADQVEL].number > 0
     assert terminated and info["reward_survive"] == 0.0
     assert not env.unwrapped.is_healthy
+    env.reset(seed=0)
+    assert env.unwrapped.is_healthy and not env.step(hold)[2]
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)

@@ -25,6 +25,12 @@ DEFAULT_CAMERA_CONFIG = {
     "elevation": -10.0,
     "azimuth": 180.0,
 }
+# MuJoCo resets a diverged simulation to qpos0 and counts one of these warnings, until reset.
+_BADQPOS, _BADQVEL, _BADQACC = (
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+)
 
 
 class BHDynEnv(MujocoEnv, utils.EzPickle):
@@ -331,6 +337,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         # buffers never move) because the step reads them every time.
         d = self.data
         self._qpos, self._qvel, self._ctrl, self._qfrc_actuator = d.qpos, d.qvel, d.ctrl, d.qfrc_actuator
+        self._warning_counts = d.warning.number
         self.observation_structure = {
             "skipped_qpos": 2 * exclude_current_positions_from_observation,
             "qpos": model.nq - 2 * exclude_current_positions_from_observation,
@@ -354,11 +361,13 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     def is_healthy(self) -> bool:
         """Waist height within ``healthy_z_range`` and no physics divergence since reset.
 
-        MuJoCo never leaves NaN or inf in the state: on divergence it warns and resets the
-        simulation (time included) to ``qpos0``. A clock behind the step count reveals that
-        reset, and the episode counts as unhealthy from then on.
+        MuJoCo never leaves NaN or inf in the state: on divergence it resets the simulation to
+        ``qpos0`` and counts a warning, which stays until reset; the episode counts as
+        unhealthy from then on, even when the reset posture stands.
         """
-        return self._min_z < self._qpos[2] < self._max_z and self.data.time > (self._step_index - 0.5) * self._dt
+        warnings = self._warning_counts
+        diverged = warnings[_BADQPOS] or warnings[_BADQVEL] or warnings[_BADQACC]
+        return self._min_z < self._qpos[2] < self._max_z and not diverged
 
     def _observation_views(self) -> list[np.ndarray]:
         """Views of the observed MjData fields; MjData's buffers never move, so they stay live."""
