@@ -363,7 +363,9 @@ def evaluate(
         seeds: One episode per seed and condition; the same seeds for every condition.
         max_steps: Episode length limit (steps); reaching it counts as survival.
         weights: Preference weights for a multi-objective agent.
-        env_kwargs: Keyword arguments for every environment (e.g. ``use_reference=False``).
+        env_kwargs: Keyword arguments for every environment (e.g. ``use_reference=False``);
+            not ``max_episode_steps`` (``max_steps`` is the limit) nor
+            ``terminate_when_unhealthy=False`` (survival is read from the termination).
         policy_name: Name in the report; the policy's class name by default.
     """
     conditions = default_conditions(env_id) if conditions is None else tuple(conditions)
@@ -372,12 +374,17 @@ def evaluate(
         raise ValueError("seeds must name at least one seed")
     if max_steps < 1:
         raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
+    env_kwargs = {} if env_kwargs is None else env_kwargs
+    if "max_episode_steps" in env_kwargs:
+        raise ValueError("env_kwargs must not set max_episode_steps: max_steps is the episode limit")
+    if not env_kwargs.get("terminate_when_unhealthy", True):
+        raise ValueError("env_kwargs must not set terminate_when_unhealthy=False: survival is read from termination")
     names = [c.name for c in conditions]
     if len(set(names)) != len(names):
         raise ValueError(f"condition names must be unique, got {names}")
     results = []
     for condition in conditions:
-        kwargs = {**(env_kwargs or {}), **condition.env_kwargs}
+        kwargs = {**env_kwargs, **condition.env_kwargs}
         env = gym.make(env_id, max_episode_steps=max_steps, disable_env_checker=True, **kwargs)
         if not hasattr(env.unwrapped, "biped_spec"):
             raise ValueError(f"{env_id!r} is not an environment of bh_dyn_env: evaluate needs its info and biped_spec")
@@ -404,7 +411,21 @@ def _load_sb3(path: str, algo: str) -> Any:
     algorithm = getattr(stable_baselines3, algo.upper(), None)
     if algorithm is None:
         raise ValueError(f"--algo {algo!r} is not a Stable-Baselines3 algorithm")
-    return algorithm.load(path, device="cpu")
+    try:
+        return algorithm.load(path, device="cpu")
+    except (AttributeError, KeyError, TypeError) as error:  # SB3's errors for another algorithm's file
+        raise ValueError(f"{path} is not a {algorithm.__name__} model (is --algo right?): {error}") from error
+
+
+def _json_object(text: str) -> dict[str, Any]:
+    """A JSON object from the command line, for argparse (whose message names the option)."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise argparse.ArgumentTypeError(f"not JSON: {error}") from error
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(f"must be a JSON object of keyword arguments, got {text!r}")
+    return value
 
 
 def main(argv: Sequence[str] | None = None) -> RobustnessReport:
@@ -413,6 +434,12 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
     parser.add_argument("--policy", default="zero", help="zero, random, hold, or the path of a saved SB3 model")
     parser.add_argument("--algo", default="sac", help="SB3 algorithm of a saved model (sac, td3, ...)")
     parser.add_argument("--env", default="bh-dyn-v0", help="environment id")
+    parser.add_argument(
+        "--env-kwargs",
+        type=_json_object,
+        default={},
+        help="keyword arguments of the environment as the policy was trained on, as JSON: '{\"use_reference\": false}'",
+    )
     parser.add_argument("--seeds", type=int, default=5, help="episodes per condition, seeds 0..N-1")
     parser.add_argument("--max-steps", type=int, default=1000, help="episode length limit (steps)")
     parser.add_argument("--conditions", nargs="+", choices=names, help="conditions to run (default: all for --env)")
@@ -430,7 +457,7 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
     if unavailable:
         parser.error(f"--conditions {', '.join(sorted(unavailable))} not available for {args.env}")
     conditions = [c for c in available if c.name in chosen]
-    report = evaluate(policy, args.env, conditions, range(args.seeds), args.max_steps)
+    report = evaluate(policy, args.env, conditions, range(args.seeds), args.max_steps, env_kwargs=args.env_kwargs)
     args.out.mkdir(parents=True, exist_ok=True)
     written = [report.save_json(args.out / "robustness.json")]
     print(report.table())

@@ -241,6 +241,10 @@ def test_evaluate_argument_errors():
         evaluate(BASELINES["zero"], conditions=[Condition("a", ""), Condition("a", "")])
     with pytest.raises(ValueError, match="not an environment of bh_dyn_env"):
         evaluate(Baseline("zero", lambda env: lambda obs: np.zeros(17)), env_id="Humanoid-v5", seeds=(0,))
+    with pytest.raises(ValueError, match="max_episode_steps"):
+        evaluate(BASELINES["zero"], env_kwargs={"max_episode_steps": 10})
+    with pytest.raises(ValueError, match="terminate_when_unhealthy"):
+        evaluate(BASELINES["zero"], env_kwargs={"terminate_when_unhealthy": False})
 
 
 def test_evaluation_command(tmp_path):
@@ -254,6 +258,39 @@ def test_evaluation_command(tmp_path):
     data = json.loads((out / "robustness.json").read_text())
     assert set(data["conditions"]) == {"nominal", "mass_1.2"}
     assert (out / "robustness.png").is_file()
+
+
+def test_evaluation_command_env_kwargs(tmp_path, capsys):
+    """--env-kwargs makes the environments as given (here a health range no posture meets); bad JSON is named."""
+    common = [
+        "--policy",
+        "hold",
+        "--seeds",
+        "1",
+        "--max-steps",
+        "20",
+        "--conditions",
+        "nominal",
+        "--out",
+        str(tmp_path),
+    ]
+    assert evaluation_main(common).conditions[0].summary()["survival_rate"] == 1.0
+    report = evaluation_main([*common, "--env-kwargs", '{"healthy_z_range": [2.0, 3.0]}'])
+    assert report.conditions[0].summary()["survival_rate"] == 0.0
+    for bad in ("{use_reference: false}", "[1, 2]"):
+        with pytest.raises(SystemExit):
+            evaluation_main([*common, "--env-kwargs", bad])
+        assert "--env-kwargs" in capsys.readouterr().err
+
+
+def test_evaluation_command_names_a_model_of_another_algorithm(tmp_path):
+    """A saved SAC model loaded with --algo td3 raises a ValueError that points at --algo."""
+    from stable_baselines3 import SAC
+
+    SAC("MlpPolicy", gym.make("bh-dyn-v0"), device="cpu").save(tmp_path / "sac.zip")
+    with pytest.raises(ValueError, match="--algo"):
+        evaluation_main(["--policy", str(tmp_path / "sac.zip"), "--algo", "td3", "--seeds", "1", "--max-steps", "5",
+                         "--out", str(tmp_path)])  # fmt: skip
 
 
 def test_evaluation_command_without_matplotlib(tmp_path, monkeypatch, capsys):
