@@ -33,6 +33,7 @@ import numpy as np
 
 import bh_dyn_env  # noqa: F401  (registers the environments)
 from bh_dyn_env.perturbations import FrictionScale, MassScale, ObservationNoise, Push, RoughTerrain
+from bh_dyn_env.reference.tracking import name_id
 
 __all__ = [
     "Condition",
@@ -313,7 +314,7 @@ def _run_episode(env: gym.Env, policy: Policy, seed: int, max_steps: int) -> Epi
     base = env.unwrapped
     obs, info = env.reset(seed=seed)
     forward = np.asarray(base.biped_spec.forward, dtype=float)
-    root = mujoco.mj_name2id(base.model, mujoco.mjtObj.mjOBJ_BODY, base.biped_spec.root_body)
+    root = name_id(base.model, mujoco.mjtObj.mjOBJ_BODY, base.biped_spec.root_body)
     weight = float(base.model.body_subtreemass[root] * np.linalg.norm(base.model.opt.gravity))
     n_joints = len(info["reference_joints"])
     start = np.array(info["com"])

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from bh_dyn_env import robot
-from tests.conftest import pd_hold_action
+from bh_dyn_env.evaluation import hold_policy
 
 # Table II: peak torque (N m) per joint of a leg, in Table II's order.
 TABLE_II_TORQUE = {
@@ -76,9 +76,10 @@ def test_home_keyframe_stands_on_floor(bh_model):
 def test_pd_hold_stands_for_ten_seconds():
     """A PD hold of the home posture keeps the robot healthy for 10 s (1000 steps)."""
     env = gym.make("bh-dyn-v0")
-    env.reset(seed=0)
+    obs, _ = env.reset(seed=0)
+    hold = hold_policy(env)
     for step in range(1000):
-        _, _, terminated, truncated, info = env.step(pd_hold_action(env))
+        obs, _, terminated, truncated, info = env.step(hold(obs))
         assert not terminated, f"fell at step {step}"
     assert info["reward_survive"] == 4.0
     assert 0.95 < env.unwrapped.data.qpos[2] < 1.1

@@ -15,7 +15,7 @@ from bh_dyn_env import robot
 from bh_dyn_env._checks import is_finite_number, is_flag, real_pair, resolve_xml
 from bh_dyn_env.reference import BipedSpec, GaitParameters
 from bh_dyn_env.reference.lipm import as_gait
-from bh_dyn_env.reference.tracking import ReferenceTracker, name_ids
+from bh_dyn_env.reference.tracking import ReferenceTracker, name_id
 from bh_dyn_env.rewards import EfficiencyReward, mechanical_power
 
 DEFAULT_CAMERA_CONFIG = {
@@ -302,8 +302,8 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         }
 
         model = self.model
-        self._root = int(name_ids(model, mujoco.mjtObj.mjOBJ_BODY, (self.biped_spec.root_body,))[0])
-        home = int(name_ids(model, mujoco.mjtObj.mjOBJ_KEY, (self.biped_spec.keyframe,))[0])
+        self._root = name_id(model, mujoco.mjtObj.mjOBJ_BODY, self.biped_spec.root_body)
+        home = name_id(model, mujoco.mjtObj.mjOBJ_KEY, self.biped_spec.keyframe)
         self.init_qpos = model.key_qpos[home].copy()
         self.init_qvel = model.key_qvel[home].copy()
         self._forward = tuple(self.biped_spec.forward)

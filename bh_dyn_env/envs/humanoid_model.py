@@ -17,6 +17,7 @@ import numpy as np
 
 from bh_dyn_env._checks import resolve_xml
 from bh_dyn_env.reference import BipedSpec, GaitParameters
+from bh_dyn_env.reference.tracking import name_id
 
 ASSETS_DIR = Path(gymnasium.__file__).parent / "envs" / "mujoco" / "assets"
 XML_FILE = "humanoid.xml"
@@ -72,7 +73,7 @@ def build_model(xml_file: str | Path = XML_FILE) -> mujoco.MjModel:
     data.qpos[:] = home
     mujoco.mj_kinematics(model, data)
     for body_name, site_name in zip(FOOT_BODIES, FEET_SITES, strict=True):
-        body = _element_id(model, mujoco.mjtObj.mjOBJ_BODY, body_name)
+        body = name_id(model, mujoco.mjtObj.mjOBJ_BODY, body_name)
         sphere = _foot_sphere(model, body)
         up = data.xmat[body].reshape(3, 3)[2]  # the world's z axis in the foot's frame
         spec.body(body_name).add_site(name=site_name, pos=model.geom_pos[sphere] - model.geom_size[sphere, 0] * up)
@@ -88,20 +89,13 @@ def home_posture(model: mujoco.MjModel) -> np.ndarray:
     """
     home = model.qpos0.copy()
     for name, angle in HOME_JOINTS.items():
-        home[model.jnt_qposadr[_element_id(model, mujoco.mjtObj.mjOBJ_JOINT, name)]] = angle
+        home[model.jnt_qposadr[name_id(model, mujoco.mjtObj.mjOBJ_JOINT, name)]] = angle
     data = mujoco.MjData(model)
     data.qpos[:] = home
     mujoco.mj_kinematics(model, data)
-    spheres = [_foot_sphere(model, _element_id(model, mujoco.mjtObj.mjOBJ_BODY, name)) for name in FOOT_BODIES]
+    spheres = [_foot_sphere(model, name_id(model, mujoco.mjtObj.mjOBJ_BODY, name)) for name in FOOT_BODIES]
     home[2] -= min(data.geom_xpos[sphere, 2] - model.geom_size[sphere, 0] for sphere in spheres)
     return home
-
-
-def _element_id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
-    element = mujoco.mj_name2id(model, kind, name)
-    if element < 0:
-        raise ValueError(f"the humanoid model has no {kind.name.removeprefix('mjOBJ_').lower()} named {name!r}")
-    return element
 
 
 def _foot_sphere(model: mujoco.MjModel, body: int) -> int:

@@ -9,7 +9,7 @@ from bh_dyn_env.reference.ik import BipedSpec, FootFrame, WholeBodyIK
 from bh_dyn_env.reference.lipm import GaitParameters
 from bh_dyn_env.reference.trajectory import ReferenceTrajectory, generate_reference
 
-__all__ = ["ReferenceTracker", "name_ids", "replay_errors"]
+__all__ = ["ReferenceTracker", "name_id", "name_ids", "replay_errors"]
 
 
 def name_ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: tuple[str, ...]) -> np.ndarray:
@@ -19,6 +19,11 @@ def name_ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: tuple[str, ...])
     if missing:
         raise ValueError(f"the model has no {kind.name.removeprefix('mjOBJ_').lower()} named {', '.join(missing)}")
     return ids
+
+
+def name_id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
+    """The id of one named model element, with an error naming it if it is missing."""
+    return int(name_ids(model, kind, (name,))[0])
 
 
 def _runs(index: np.ndarray) -> list[slice]:
@@ -70,7 +75,7 @@ class ReferenceTracker:
         home: np.ndarray | None = None,
     ):
         self.reference: ReferenceTrajectory = generate_reference(model, spec, gait, dt, home=home)
-        root = int(name_ids(model, mujoco.mjtObj.mjOBJ_BODY, (spec.root_body,))[0])
+        root = name_id(model, mujoco.mjtObj.mjOBJ_BODY, spec.root_body)
         feet = [FootFrame(model, name) for name in spec.feet]  # the IK's frames, so its targets apply
         self.joint_qpos = model.jnt_qposadr[name_ids(model, mujoco.mjtObj.mjOBJ_JOINT, joints)]
         # Live views (MjData's buffers never move) whose concatenation is a measurement.
