@@ -193,15 +193,23 @@ def test_zero_policy_falls_and_has_no_cost_of_transport():
             assert episode.cost_of_transport is None
 
 
+class ForwardLaunch(gym.Wrapper):
+    """Starts each episode with the waist moving forward (+y) at 1 m/s, so the robot travels."""
+
+    def reset(self, **kwargs):
+        result = self.env.reset(**kwargs)
+        self.env.unwrapped.data.qvel[1] = 1.0
+        return result
+
+
 def test_cost_of_transport_is_energy_over_weight_distance():
-    """CoT equals the episode's energy over weight times distance."""
-    report = evaluate(BASELINES["hold"], conditions=[default_conditions()[2]], seeds=(1,), max_steps=250)
-    episode = report.conditions[0].episodes[0]
-    weight = 33.1 * 9.81
-    if episode.distance > 0.05:
-        assert episode.cost_of_transport == pytest.approx(episode.energy / (weight * episode.distance))
-    else:
-        assert episode.cost_of_transport is None
+    """CoT is the episode's energy over weight (33.1 kg) times distance; None below 5 cm of progress."""
+    launched = Condition("launched", "1 m/s forward at reset", ForwardLaunch)
+    report = evaluate(BASELINES["hold"], conditions=[Condition("nominal", ""), launched], seeds=(1,), max_steps=100)
+    standing, moving = (condition.episodes[0] for condition in report.conditions)
+    assert standing.distance < 0.05 and standing.cost_of_transport is None
+    assert moving.distance > 0.05 and moving.energy > 0
+    assert moving.cost_of_transport == pytest.approx(moving.energy / (33.1 * 9.81 * moving.distance), rel=1e-3)
 
 
 def test_policy_adapters():
