@@ -149,11 +149,17 @@ def test_smoke_metrics_match_the_logs(name, smoke_root):
             recorded = entry["seeds"][seed]
             length = final_window_mean(episodes, "length", SMOKE_STEPS, metrics["final_window"])
             reward = final_window_mean(episodes, "return", SMOKE_STEPS, metrics["final_window"])
+            if math.isnan(length):  # no episode ended in the window: no figure rather than a made-up one
+                assert recorded["episode_length"] is None and recorded["episodic_reward"] is None
+                continue
             assert recorded["episode_length"] == pytest.approx(length)
             assert recorded["episodic_reward"] == pytest.approx(reward)
             per_seed.append(reward)
-        assert entry["summary"]["episodic_reward"]["mean"] == pytest.approx(np.mean(per_seed))
-        assert entry["summary"]["episodic_reward"]["std"] == pytest.approx(np.std(per_seed))
+        summary = entry["summary"]["episodic_reward"]
+        assert summary["n"] == len(per_seed)
+        if per_seed:
+            assert summary["mean"] == pytest.approx(np.mean(per_seed))
+            assert summary["std"] == pytest.approx(np.std(per_seed))
 
 
 @pytest.mark.parametrize("name", [n for n, s in SCRIPTS.items() if s["front"]])
