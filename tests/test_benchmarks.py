@@ -232,6 +232,19 @@ def test_ray_backend_writes_the_same_logs(smoke_root, tmp_path):
         assert (on_ray / filename).read_bytes() == (local / filename).read_bytes()
 
 
+def test_robustness_evaluation_keeps_its_own_limit_and_termination():
+    """An arm trained without termination or with another episode limit is evaluated with falls ending episodes."""
+    load_script("exp2_sac_reference")  # puts the harness on sys.path
+    from harness.robustness import RobustnessEvaluation
+    from harness.spec import ArmSpec, TrainedPolicy
+
+    kwargs = {"terminate_when_unhealthy": False, "max_episode_steps": 50, "use_reference": False}
+    arm = ArmSpec("sac", "SAC", "sac", "bh-dyn-v0", {}, env_kwargs=kwargs)
+    zero = TrainedPolicy(arm, seed=0, steps=0, model=lambda obs: np.zeros(14, dtype=np.float32), weights=None)
+    figures = RobustnessEvaluation(conditions=("nominal",), episodes=1, max_steps=200)(zero)
+    assert figures["nominal_survival"] == 0.0  # zero torque falls, and the fall ends the episode
+
+
 @pytest.mark.parametrize("name", ["exp2_sac_reference", "exp4_sac_vs_capql"])
 def test_smoke_final_policies_are_evaluated_for_robustness(name, smoke_root):
     """Exp. 2 and 4 measure each final policy under perturbations: per-run report, metrics, plot."""

@@ -21,11 +21,18 @@ from harness.run import read_json
 from harness.spec import Experiment, TrainedPolicy
 
 REPORT = "robustness.json"
+# The evaluation's own episode limit and termination measure survival; an arm's keywords for
+# these shape its training only.
+EVALUATION_OWNS = ("max_episode_steps", "terminate_when_unhealthy")
 
 
 @dataclass(frozen=True)
 class RobustnessEvaluation:
     """Evaluate a trained policy under perturbations, on the environment it trained on.
+
+    The environment is made with the arm's keywords but ``max_episode_steps`` and
+    ``terminate_when_unhealthy``: ``max_steps`` limits each episode, and a fall ends it, as
+    survival counts.
 
     Attributes:
         conditions: Names of ``bh_dyn_env.evaluation.default_conditions``; empty: all of them.
@@ -50,7 +57,7 @@ class RobustnessEvaluation:
             seeds=range(self.episodes),
             max_steps=self.max_steps,
             weights=policy.weights,
-            env_kwargs=dict(arm.env_kwargs),
+            env_kwargs={key: value for key, value in arm.env_kwargs.items() if key not in EVALUATION_OWNS},
             policy_name=f"{arm.label}, seed {policy.seed}",
         )
         if policy.directory is not None:
