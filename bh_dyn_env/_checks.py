@@ -27,12 +27,13 @@ def is_flag(value: object) -> bool:
 
 
 def real_pair(value: object) -> tuple[float, float] | None:
-    """``value`` unpacked as a pair of real numbers (NaN and infinities included), or None if it is not one."""
+    """``value`` as a pair of real numbers (NaN and infinities included, bools not), or None if it is not one."""
     try:
         first, second = value
     except (TypeError, ValueError):
         return None
-    return (first, second) if isinstance(first, numbers.Real) and isinstance(second, numbers.Real) else None
+    numeric = all(isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_)) for v in (first, second))
+    return (first, second) if numeric else None
 
 
 def nonnegative_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
@@ -54,9 +55,10 @@ def nonnegative_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> np
 def resolve_xml(xml_file: object, folder: Path) -> Path:
     """The absolute path of the model ``xml_file`` names, in Gymnasium's manner.
 
-    A path that is absolute, starts from the home folder (``~``) or starts with ``.`` is the
-    user's; any other names a file of ``folder`` when there is one (so a file of the same name
-    in the working folder never replaces a default), else a file relative to the working folder.
+    A ``Path`` (any ``os.PathLike``), or a string that is absolute, starts from the home folder
+    (``~``) or starts with ``.``, is the user's; any other string names a file of ``folder``
+    when there is one (so a file of the same name in the working folder never replaces a
+    default), else a file relative to the working folder.
 
     Raises:
         ValueError: Naming ``xml_file``, if it is not a path or names no existing file.
@@ -65,7 +67,8 @@ def resolve_xml(xml_file: object, folder: Path) -> Path:
     if not isinstance(given, str):
         raise ValueError(f"xml_file must be a path or a file name, got {xml_file!r}")
     path = Path(given).expanduser()
-    if not (path.is_absolute() or given.startswith((".", "~"))) and (folder / path).is_file():
+    users_path = not isinstance(xml_file, str) or path.is_absolute() or given.startswith((".", "~"))
+    if not users_path and (folder / path).is_file():
         path = folder / path
     if not path.is_file():
         raise ValueError(f"xml_file {given!r} does not exist")

@@ -8,6 +8,7 @@ import subprocess
 import sys
 import warnings
 from dataclasses import dataclass
+from pathlib import Path
 
 import gymnasium as gym
 import mo_gymnasium as mo_gym
@@ -397,6 +398,7 @@ def test_constructor_argument_errors(env_id):
         ("healthy_z_range", (1.0,)),
         ("healthy_z_range", None),
         ("healthy_z_range", ("low", "high")),
+        ("healthy_z_range", (False, True)),
         ("reset_noise_scale", -1.0),
         ("forward_reward_weight", float("nan")),
         ("gait", 0.4),
@@ -437,10 +439,11 @@ def test_xml_file_names_resolve_from_any_working_folder(tmp_path, monkeypatch):
     spec.option.timestep = 0.004  # dt 0.02: the user's copy is recognisable
     (mine / "scene.xml").write_text(spec.to_xml())
     assert gym.make("bh-dyn-v0").unwrapped.dt == pytest.approx(0.01)
-    for name in ("models/scene.xml", "./models/scene.xml", str(mine / "scene.xml")):
+    for name in ("models/scene.xml", "./models/scene.xml", str(mine / "scene.xml"), Path("models/scene.xml")):
         assert gym.make("bh-dyn-v0", xml_file=name).unwrapped.dt == pytest.approx(0.02), name
-    with pytest.raises(ValueError, match="no body named waist"):  # the decoy, asked for by ./
-        gym.make("bh-dyn-v0", xml_file="./scene.xml")
+    for decoy in ("./scene.xml", Path("scene.xml")):  # asked for by ./, or as a Path
+        with pytest.raises(ValueError, match="no body named waist"):
+            gym.make("bh-dyn-v0", xml_file=decoy)
 
 
 def test_invalid_xml_raises(tmp_path):

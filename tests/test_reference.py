@@ -142,11 +142,12 @@ def test_reference_arrays_are_read_only(bh_model, reference):
                 getattr(trajectory, name)[0] += 1
 
 
-def test_gait_parameters_hold_plain_values():
+def test_gait_parameters_hold_plain_values(bh_model):
     """NumPy scalars and a list become floats and a tuple: equal gaits compare, hash and fingerprint alike."""
     given = GaitParameters(step_length=np.float32(0.25), single_support=np.int64(1), placement_weights=[4, 6])
-    assert given == GaitParameters(step_length=float(np.float32(0.25)), single_support=1.0)
-    assert hash(given) == hash(GaitParameters(step_length=0.25, single_support=1.0))
+    plain = GaitParameters(step_length=float(np.float32(0.25)), single_support=1.0)
+    assert given == plain and hash(given) == hash(plain)
+    assert _key(bh_model, robot.BIPED_SPEC, given, DT) == _key(bh_model, robot.BIPED_SPEC, plain, DT)
     assert type(given.step_length) is float and given.placement_weights == (4.0, 6.0)
 
 
