@@ -8,6 +8,7 @@ import inspect
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 from functools import cache
@@ -265,6 +266,31 @@ def test_smoke_final_policies_are_evaluated_for_robustness(name, smoke_root):
         assert summary["robustness.nominal_survival"]["n"] == len(SMOKE_SEEDS)
     assert (folder / "robustness.png").read_bytes().startswith(PNG)
     assert "robustness.perturbed_survival" in (folder / "summary.md").read_text()
+
+
+def test_resume_refuses_another_scripts_experiment(smoke_root):
+    """Exp. 4's script does not resume (or rewrite the report of) an Exp. 2 folder: it names the folder's script."""
+    _, exp2_folder = smoke("exp2_sac_reference", smoke_root)
+    before = (exp2_folder / "metrics.json").read_bytes()
+    result = run_script("exp4_sac_vs_capql", "--resume", str(exp2_folder))
+    assert result.returncode == 2
+    assert "an experiment of exp2_sac_reference.py, not of exp4_sac_vs_capql.py" in result.stderr
+    assert (exp2_folder / "metrics.json").read_bytes() == before
+
+
+def test_resume_with_more_chunks_is_remembered(smoke_root, tmp_path):
+    """Chunks added on --resume are saved: a later plain --resume reports the extended runs, not the first budget."""
+    _, original = smoke("exp1_td3_action_noise", smoke_root)
+    folder = tmp_path / original.name
+    shutil.copytree(original, folder)
+    extended = run_script("exp1_td3_action_noise", "--resume", str(folder), "--budget.chunks", "3", "--workers", "2")
+    assert extended.returncode == 0, extended.stderr[-3000:]
+    assert json.loads((folder / "config.json").read_text())["args"]["budget"]["chunks"] == 3
+    metrics = json.loads((folder / "metrics.json").read_text())
+    assert metrics["steps_per_run"] == 3 * SMOKE_CHUNK
+    again = run_script("exp1_td3_action_noise", "--resume", str(folder))
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert json.loads((folder / "metrics.json").read_text())["steps_per_run"] == 3 * SMOKE_CHUNK
 
 
 @pytest.mark.parametrize(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import json
 import sys
 import time
@@ -11,7 +12,7 @@ from pathlib import Path
 
 import gymnasium as gym
 
-from harness.config import Args, ExperimentArgs, FrontConfig, parse, saved_config_path, to_dict
+from harness.config import Args, ExperimentArgs, FrontConfig, parse, save_chunks, saved_config_path, to_dict
 from harness.envs import make_env
 from harness.grid import run_grid
 from harness.pareto import check_cost, resolve_front
@@ -27,9 +28,9 @@ def main(args_type: type[Args], presets: Mapping[str, Args], build: Build, argv:
     Bad options end with status 2 and a message naming them; a stop (Ctrl-C) with 130, the
     runs' checkpoints kept for ``--resume``; failed runs with 1.
     """
-    program = Path(sys.argv[0]).name
+    program = Path(inspect.getfile(args_type)).name  # the script, also when imported (tests)
     try:
-        args = parse(args_type, presets, argv)
+        args = parse(args_type, presets, argv, script=program)
         args.check()
         directory, stamp = _experiment_folder(args)
         experiment = build(args, directory, stamp)
@@ -41,6 +42,8 @@ def main(args_type: type[Args], presets: Mapping[str, Args], build: Build, argv:
         directory.mkdir(parents=True)
         config = {"name": experiment.name, "stamp": stamp, "script": program, "args": to_dict(args)}
         saved_config_path(directory).write_text(json.dumps(config, indent=2))
+    else:
+        save_chunks(directory, args.budget.chunks)  # a later plain --resume reports the extended runs
     _announce(experiment, args)
     results = run_grid(experiment, args.workers, args.backend, args.ray_address, args.progress)
     report = write_report(experiment)

@@ -319,14 +319,20 @@ class ExperimentArgs:
         return kwargs
 
 
-def parse(args_type: type[Args], presets: Mapping[str, Args], argv: Sequence[str] | None = None) -> Args:
-    """The script's arguments: a preset (or a saved configuration) overridden by the command line."""
+def parse(
+    args_type: type[Args], presets: Mapping[str, Args], argv: Sequence[str] | None = None, script: str | None = None
+) -> Args:
+    """The script's arguments: a preset (or a saved configuration) overridden by the command line.
+
+    ``script``: the running script's file name; a folder ``--resume`` names must be one of its
+    experiments.
+    """
     argv = list(sys.argv[1:] if argv is None else argv)
     early = argparse.ArgumentParser(add_help=False)
     early.add_argument("--preset", choices=list(presets), default="paper")
     early.add_argument("--resume", type=Path, default=None)
     known, _ = early.parse_known_args(argv)
-    default = load_saved(args_type, known.resume) if known.resume is not None else presets[known.preset]
+    default = load_saved(args_type, known.resume, script) if known.resume is not None else presets[known.preset]
     args = tyro.cli(args_type, default=copy.deepcopy(default), args=argv, description=args_type.__doc__)
     if known.resume is not None:
         check_resumable(default, args)
@@ -337,13 +343,23 @@ def saved_config_path(directory: Path) -> Path:
     return Path(directory) / "config.json"
 
 
-def load_saved(args_type: type[Args], directory: Path) -> Args:
-    """The configuration an experiment folder was started with."""
+def load_saved(args_type: type[Args], directory: Path, script: str | None = None) -> Args:
+    """The configuration an experiment folder was started with (by ``script``, when given)."""
     path = saved_config_path(directory)
     if not path.is_file():
         raise ValueError(f"--resume {directory}: no experiment there ({path.name} is missing)")
     saved = json.loads(path.read_text())
+    if script is not None and saved["script"] != script:
+        raise ValueError(f"--resume {directory}: an experiment of {saved['script']}, not of {script}")
     return from_dict(args_type, saved["args"])
+
+
+def save_chunks(directory: Path, chunks: int) -> None:
+    """Record in the folder's configuration the chunk count a resume extended it to."""
+    path = saved_config_path(directory)
+    saved = json.loads(path.read_text())
+    saved["args"]["budget"]["chunks"] = chunks
+    path.write_text(json.dumps(saved, indent=2))
 
 
 def to_dict(args: ExperimentArgs) -> dict[str, Any]:
