@@ -268,6 +268,17 @@ def test_smoke_final_policies_are_evaluated_for_robustness(name, smoke_root):
     assert "robustness.perturbed_survival" in (folder / "summary.md").read_text()
 
 
+def test_summary_cells_say_how_many_seeds_have_a_figure():
+    """A table cell averaged over fewer seeds than the experiment ran says how many; none gives n/a."""
+    load_script("exp2_sac_reference")  # puts the harness on sys.path
+    from harness.report import _cell
+
+    assert _cell({"mean": 47.0, "std": 0.0, "n": 1}, seeds=2) == "47 (1 of 2 seeds)"
+    assert _cell({"mean": 40.0, "std": 2.0, "n": 2}, seeds=2) == "40 ± 2"
+    assert _cell({"mean": 40.0, "std": 0.0, "n": 1}, seeds=1) == "40"
+    assert _cell({"mean": None, "std": None, "n": 0}, seeds=2) == "n/a"
+
+
 def test_resume_refuses_another_scripts_experiment(smoke_root):
     """Exp. 4's script does not resume (or rewrite the report of) an Exp. 2 folder: it names the folder's script."""
     _, exp2_folder = smoke("exp2_sac_reference", smoke_root)

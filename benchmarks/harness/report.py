@@ -211,11 +211,14 @@ def _json_ready(value: Any) -> Any:
     return value
 
 
-def _cell(spread: Mapping[str, Any], digits: int = 4) -> str:
+def _cell(spread: Mapping[str, Any], seeds: int, digits: int = 4) -> str:
+    """Mean ± std over the seeds that have the figure, and how many those are when not all."""
     if not spread["n"]:
         return "n/a"
     text = f"{spread['mean']:.{digits}g}"
-    return text if spread["n"] == 1 else f"{text} ± {spread['std']:.2g}"
+    if spread["n"] > 1:
+        text += f" ± {spread['std']:.2g}"
+    return text if spread["n"] >= seeds else f"{text} ({spread['n']} of {seeds} seeds)"
 
 
 def summary_table(experiment: Experiment, metrics: Mapping[str, Any]) -> str:
@@ -234,17 +237,19 @@ def summary_table(experiment: Experiment, metrics: Mapping[str, Any]) -> str:
     if experiment.front is not None:
         header.append("eval share")
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    seeds = len(experiment.seeds)
     for arm in experiment.arms:
         entry = metrics["arms"][arm.name]
         summary = entry["summary"]
         done = sum(1 for m in entry["seeds"].values() if m["status"] == "finished")
-        row = [arm.name, arm.env_id, f"{done}/{len(experiment.seeds)}", _cell(summary["steps"], 6)]
-        row += [_cell(summary[k]) for k in ("episode_length", "episodic_reward", "actor_loss", "critic_loss")]
+        row = [arm.name, arm.env_id, f"{done}/{seeds}", _cell(summary["steps"], seeds, 6)]
+        row += [_cell(summary[k], seeds) for k in ("episode_length", "episodic_reward", "actor_loss", "critic_loss")]
         if experiment.front is not None:
-            row += [_cell(summary["hypervolume"]), _cell(summary["expected_utility"])]
-        row += [_cell(summary["final"].get(k, {"n": 0})) for k in finals]
+            row += [_cell(summary["hypervolume"], seeds), _cell(summary["expected_utility"], seeds)]
+        row += [_cell(summary["final"].get(k, {"n": 0}), seeds) for k in finals]
         wall = summary["wall_seconds"]
-        row.append(_cell({**wall, "mean": wall["mean"] / 60, "std": wall["std"] / 60}, 3) if wall["n"] else "n/a")
+        minutes = {**wall, "mean": wall["mean"] / 60, "std": wall["std"] / 60}
+        row.append(_cell(minutes, seeds, 3) if wall["n"] else "n/a")
         if experiment.front is not None:
             share = summary["eval_share"]
             row.append(f"{share['mean']:.1%}" if share["n"] else "n/a")
