@@ -132,12 +132,14 @@ def test_interrupted_and_killed_runs_resume_without_lost_or_duplicated_steps(tmp
             previous = int(episode["step"])
         partial = json.loads((directory / "checkpoint" / "state.json").read_text())["recorder"]["episode"]["length"]
         assert previous + partial == TOTAL
-        # The episode in progress at a resume is logged as cut there; one that had just ended leaves none.
+        # The episode in progress at a resume is logged as cut there; one that had just ended leaves none,
+        # and so does a resume at the last step (killed after its training, before its report): no step
+        # follows, and the episode running at a run's end is never logged.
         for point in resumed:
             if arm in point:
                 step, length = point[arm]
                 cut = [int(e["length"]) for e in episodes if e["end"] == "cut" and int(e["step"]) == step]
-                assert cut == ([length] if length else []), (arm, step, length, cut)
+                assert cut == ([length] if length and step < TOTAL else []), (arm, step, length, cut)
         loss_steps = [int(r["step"]) for r in rows(directory / "losses.csv")]
         assert loss_steps == list(range(loss_steps[0], TOTAL + 1, 100))
         eval_steps = [int(r["step"]) for r in rows(directory / "evals.csv")]
