@@ -22,7 +22,7 @@ import argparse
 import json
 import math
 import statistics
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -376,10 +376,9 @@ def evaluate(
     if max_steps < 1:
         raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
     env_kwargs = {} if env_kwargs is None else env_kwargs
-    if "max_episode_steps" in env_kwargs:
-        raise ValueError("env_kwargs must not set max_episode_steps: max_steps is the episode limit")
-    if not env_kwargs.get("terminate_when_unhealthy", True):
-        raise ValueError("env_kwargs must not set terminate_when_unhealthy=False: survival is read from termination")
+    _check_env_kwargs("env_kwargs", env_kwargs)
+    for condition in conditions:
+        _check_env_kwargs(f"condition {condition.name!r}'s env_kwargs", condition.env_kwargs)
     names = [c.name for c in conditions]
     if len(set(names)) != len(names):
         raise ValueError(f"condition names must be unique, got {names}")
@@ -398,6 +397,14 @@ def evaluate(
     if policy_name is None:
         policy_name = policy.name if isinstance(policy, Baseline) else type(policy).__name__
     return RobustnessReport(env_id, policy_name, max_steps, seeds, tuple(results))
+
+
+def _check_env_kwargs(name: str, kwargs: Mapping[str, Any]) -> None:
+    """Refuse the keywords evaluate() sets itself: the episode limit and termination measure survival."""
+    if "max_episode_steps" in kwargs:
+        raise ValueError(f"{name} must not set max_episode_steps: max_steps is the episode limit")
+    if not kwargs.get("terminate_when_unhealthy", True):
+        raise ValueError(f"{name} must not set terminate_when_unhealthy=False: survival is read from termination")
 
 
 def _make_policy(policy: Any, env: gym.Env, weights: Sequence[float] | None) -> Policy:
@@ -446,6 +453,9 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
     parser.add_argument("--conditions", nargs="+", choices=names, help="conditions to run (default: all for --env)")
     parser.add_argument("--out", type=Path, default=Path("robustness"), help="output folder")
     args = parser.parse_args(argv)
+    for option, value in (("--seeds", args.seeds), ("--max-steps", args.max_steps)):
+        if value < 1:
+            parser.error(f"{option} must be a positive integer, got {value}")
     if args.policy in BASELINES:
         policy = BASELINES[args.policy]
     elif Path(args.policy).is_file():

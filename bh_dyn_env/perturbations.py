@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 
 from bh_dyn_env._checks import is_finite_number, nonnegative_array, real_pair
+from bh_dyn_env.wrappers import stream_key
 
 __all__ = ["FrictionScale", "MassScale", "ObservationNoise", "Push", "RoughTerrain"]
 
@@ -43,18 +44,19 @@ class _SeededWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     The wrapper's stream is a child of the seed's ``SeedSequence`` keyed by the wrapper's
     class (as :class:`bh_dyn_env.wrappers.ActionNoise` does), so it is independent of the
-    environment's own reset noise drawn from the same seed.
+    environment's own reset noise drawn from the same seed; copies of one wrapper stacked on
+    each other get keys of their own.
     """
 
     def __init__(self, env: gym.Env, **kwargs):
         gym.utils.RecordConstructorArgs.__init__(self, **kwargs)
         gym.Wrapper.__init__(self, env)
         self._rng = np.random.default_rng()
-        self._tag = zlib.crc32(type(self).__name__.encode())
+        self._stream = stream_key(self, env, zlib.crc32(type(self).__name__.encode()))
 
     def _reseed(self, seed: int | None) -> None:
         if seed is not None:
-            self._rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(self._tag,)))
+            self._rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=self._stream))
 
     def _sample(self, scale: Scale, size: int | None = None) -> float | np.ndarray:
         if isinstance(scale, tuple):
@@ -68,7 +70,8 @@ class Push(_SeededWrapper):
     Args:
         env: A MuJoCo environment whose root body has a free joint.
         speed: Size of each kick (m/s), added to the root's horizontal velocity.
-        interval: Time between kicks (s); the first comes one interval after reset.
+        interval: Time between kicks (s), rounded to whole control steps; the first comes one
+            interval after reset.
         root_body: The kicked body; by default ``env.unwrapped.biped_spec.root_body``.
 
     Example:

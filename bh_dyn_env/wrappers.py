@@ -19,6 +19,16 @@ __all__ = ["ActionNoise", "LIPMTrackingReward"]
 _NOISE_STREAM = 0x4E4F495345  # "NOISE"
 
 
+def stream_key(wrapper: gym.Wrapper, env: gym.Env, tag: int) -> tuple[int, ...]:
+    """The ``SeedSequence`` spawn key of a wrapper's private stream: its tag, and, when it wraps
+    others of its class, how many, so that stacked copies draw independent numbers."""
+    depth, inner = 0, env
+    while isinstance(inner, gym.Wrapper):
+        depth += type(inner) is type(wrapper)
+        inner = inner.env
+    return (tag,) if depth == 0 else (tag, depth)
+
+
 class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Adds Gaussian actuator noise to every action before the environment applies it.
 
@@ -64,12 +74,13 @@ class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._scale = self.sigma * (self._high - self._low) / 2
         self._dtype = space.dtype
         self._noise_rng = np.random.default_rng()
+        self._stream = stream_key(self, env, _NOISE_STREAM)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Reset the environment; a ``seed`` also reseeds the noise generator."""
         result = self.env.reset(seed=seed, options=options)
         if seed is not None:
-            self._noise_rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(_NOISE_STREAM,)))
+            self._noise_rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=self._stream))
         return result
 
     def step(self, action):

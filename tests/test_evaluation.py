@@ -127,6 +127,15 @@ def test_rough_terrain_heights():
     assert max(ground(x, y) for x in np.linspace(-1, 1, 9) for y in np.linspace(2, 6, 9)) > 0.01
 
 
+def test_stacked_perturbations_draw_independently():
+    """Two ObservationNoise wrappers on each other add independent noise (std sqrt(2) sigma, not 2 sigma)."""
+    base = gym.make("bh-dyn-v0")
+    stacked = ObservationNoise(ObservationNoise(base, sigma=0.05), sigma=0.05)
+    observation, _ = stacked.reset(seed=0)
+    clean = ObservationNoise(gym.make("bh-dyn-v0"), sigma=0.0).reset(seed=0)[0]
+    assert (observation - clean).std() == pytest.approx(0.05 * np.sqrt(2), rel=0.08)
+
+
 def test_scales_and_push_accept_arrays_and_any_humanoid():
     """A (low, high) NumPy array is a scale range, and Push kicks a named body of any MuJoCo env."""
     env = FrictionScale(gym.make("bh-dyn-v0"), scale=np.array([0.5, 0.6]))
@@ -253,6 +262,8 @@ def test_evaluate_argument_errors():
         evaluate(BASELINES["zero"], env_kwargs={"max_episode_steps": 10})
     with pytest.raises(ValueError, match="terminate_when_unhealthy"):
         evaluate(BASELINES["zero"], env_kwargs={"terminate_when_unhealthy": False})
+    with pytest.raises(ValueError, match="condition 'long'.*max_episode_steps"):
+        evaluate(BASELINES["zero"], conditions=[Condition("long", "", env_kwargs={"max_episode_steps": 5})])
 
 
 def test_evaluation_command(tmp_path):
@@ -289,6 +300,10 @@ def test_evaluation_command_env_kwargs(tmp_path, capsys):
         with pytest.raises(SystemExit):
             evaluation_main([*common, "--env-kwargs", bad])
         assert "--env-kwargs" in capsys.readouterr().err
+    for option in ("--seeds", "--max-steps"):
+        with pytest.raises(SystemExit):
+            evaluation_main([*common, option, "0"])
+        assert f"{option} must be a positive integer" in capsys.readouterr().err
 
 
 def test_evaluation_command_names_a_model_of_another_algorithm(tmp_path):

@@ -156,6 +156,14 @@ def test_noise_reaches_the_simulator(env_id):
     assert not np.allclose(applied, controls(seed=1)[0])
 
 
+def test_stacked_noise_wrappers_draw_independently():
+    """Two ActionNoise wrappers on each other add independent noise: std sqrt(2) sigma, not 2 sigma."""
+    env = ActionNoise(ActionNoise(RecordingEnv(low=(-10.0,) * 4, high=(10.0,) * 4), sigma=0.01), sigma=0.01)
+    env.reset(seed=0)
+    std = noise_draws(env, np.zeros(4, dtype=np.float32), 4000).std() / 10.0  # in half-ranges
+    assert std == pytest.approx(0.01 * np.sqrt(2), rel=0.05)
+
+
 def test_make_recreates_the_wrapper():
     """RecordConstructorArgs: the wrapped env's spec recreates the wrapper with its sigma."""
     env = ActionNoise(gym.make("bh-dyn-v0"), sigma=0.2)
