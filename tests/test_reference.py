@@ -130,6 +130,9 @@ def test_extends_periodically(reference):
     step = np.abs(np.diff(long.com, axis=0)).max()
     assert step < 1.0 * DT  # no jump at any wrap: under 1 m/s between samples
     assert long.com[-1, 1] > 30 * 0.35  # keeps walking forward
+    for bad in (0, -5, 2.5):
+        with pytest.raises(ValueError, match="positive number of samples"):
+            reference.extended(bad)
 
 
 def test_reference_arrays_are_read_only(bh_model, reference):

@@ -106,7 +106,11 @@ class ReferenceTracker:
             self._extend(max(2 * self.length, k + 1))
 
     def measure(self) -> np.ndarray:
-        """The current CoM, foot sites and joint angles, as a new vector laid out like the targets."""
+        """The CoM, foot sites and joint angles, as a new vector laid out like the targets.
+
+        After ``mj_step`` these are MuJoCo's: the CoM and sites from the kinematics of the last
+        substep's start (one timestep behind ``qpos``), as Gymnasium's MuJoCo envs read them.
+        """
         return np.concatenate(self._views)
 
     def errors(self, measured: np.ndarray, k: int) -> np.ndarray:

@@ -76,6 +76,8 @@ class ReferenceTrajectory:
 
     def extended(self, n: int) -> ReferenceTrajectory:
         """The first ``n`` samples, repeating the period as often as needed."""
+        if not (isinstance(n, (int, np.integer)) and n >= 1):
+            raise ValueError(f"n must be a positive number of samples, got {n!r}")
         if n <= len(self):
             fields = {name: getattr(self, name)[:n] for name in ("com", "feet", "qpos", "stance")}
             return dataclasses.replace(self, **fields)
