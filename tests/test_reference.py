@@ -70,6 +70,22 @@ def test_ik_replay_matches_targets(bh_model, reference):
     assert worst_feet < 1e-5 and worst_com < 1e-5
 
 
+def test_ik_reaches_far_targets_within_the_limits(bh_model):
+    """From home, the IK reaches the CoM and feet of random postures inside the joint limits
+    (full steps threw legs onto their limits and stalled there on 4 of these 40)."""
+    from bh_dyn_env.reference.ik import WholeBodyIK
+
+    ik, home = WholeBodyIK(bh_model, robot.BIPED_SPEC), home_qpos(bh_model, robot.BIPED_SPEC)
+    rng = np.random.default_rng(0)
+    residuals = []
+    for _ in range(40):
+        posture = home.copy()
+        posture[ik.joint_qpos] = rng.uniform(ik.lower, ik.upper)
+        com, feet, quats = ik.frame_poses(posture)
+        residuals.append(ik.solve(home, com, feet, quats)[1])
+    assert sum(r > 1e-6 for r in residuals) <= 1, sorted(residuals)[-5:]
+
+
 def test_replay_errors_measure_a_displaced_target(bh_model, reference):
     """replay_errors reports a target moved off the reached pose by the distance it was moved."""
     feet, com = reference.feet.copy(), reference.com.copy()

@@ -94,6 +94,10 @@ class WholeBodyIK:
         damping: Levenberg-Marquardt damping of both tasks (added to ``J^T J``).
         tolerance: Convergence threshold on the largest step component (m or rad).
         max_iterations: Iteration cap per solve.
+        max_step: Largest step component (m or rad) of one iteration; a longer step is
+            shortened. From afar a full Gauss-Newton step can move a joint by radians and
+            leave the leg pinned at its limits; the reference's warm-started samples take
+            steps far below it.
     """
 
     def __init__(
@@ -103,6 +107,7 @@ class WholeBodyIK:
         damping: float = 1e-6,
         tolerance: float = 1e-10,
         max_iterations: int = 100,
+        max_step: float = 0.5,
     ):
         self.model = model
         self.data = mujoco.MjData(model)
@@ -133,6 +138,7 @@ class WholeBodyIK:
         self.damping = damping
         self.tolerance = tolerance
         self.max_iterations = max_iterations
+        self.max_step = max_step
         n = len(self.columns)
         self._jac = np.zeros((_ROWS, n))
         self._residual = np.zeros(_ROWS)
@@ -214,6 +220,9 @@ class WholeBodyIK:
                 # Hold the joints that would leave their range; the others take over their share.
                 self._jac[:, 3 + np.flatnonzero(blocked)] = 0.0
                 step = self._step()
+            largest = np.abs(step).max()
+            if largest > self.max_step:  # a far target: move towards it, not onto the joint limits
+                step *= self.max_step / largest
             q[self.root_qpos : self.root_qpos + 3] += step[:3]
             q[self.joint_qpos] = np.clip(q[self.joint_qpos] + step[3:], self.lower, self.upper)
             if np.abs(step).max() < self.tolerance:
