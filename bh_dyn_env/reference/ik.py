@@ -225,7 +225,7 @@ class WholeBodyIK:
                 step *= self.max_step / largest
             q[self.root_qpos : self.root_qpos + 3] += step[:3]
             q[self.joint_qpos] = np.clip(q[self.joint_qpos] + step[3:], self.lower, self.upper)
-            if np.abs(step).max() < self.tolerance:
+            if largest < self.tolerance:
                 break
         return q, self._position_error(q, com, feet)
 
