@@ -32,8 +32,19 @@ def real_pair(value: object) -> tuple[float, float] | None:
         first, second = value
     except (TypeError, ValueError):
         return None
-    numeric = all(isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_)) for v in (first, second))
+    numeric = all(isinstance(v, numbers.Real) and not is_flag(v) for v in (first, second))
     return (first, second) if numeric else None
+
+
+def checked_action(action: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
+    """``action`` as an array of real numbers of ``shape``, or a ValueError saying what is wrong with it."""
+    if type(action) is not np.ndarray:
+        action = np.asarray(action)
+    if action.dtype.kind not in "fiub":  # strings, objects and complex numbers are not actions
+        raise ValueError(f"action must hold real numbers, got dtype {action.dtype}")
+    if action.shape != shape:
+        raise ValueError(f"action must have shape {shape}, got {action.shape}")
+    return action
 
 
 def nonnegative_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:

@@ -40,6 +40,7 @@ __all__ = [
     "ConditionResult",
     "Baseline",
     "EpisodeResult",
+    "OWN_ENV_KWARGS",
     "RobustnessReport",
     "as_policy",
     "default_conditions",
@@ -50,6 +51,8 @@ __all__ = [
 Policy = Callable[[np.ndarray], np.ndarray]
 # Below this forward distance (m) the cost of transport is not defined.
 MIN_DISTANCE = 0.05
+# Environment keywords evaluate() sets itself: max_steps is the episode limit, and a fall ends an episode.
+OWN_ENV_KWARGS = ("max_episode_steps", "terminate_when_unhealthy")
 
 
 @dataclass(frozen=True)
@@ -400,7 +403,7 @@ def evaluate(
 
 
 def _check_env_kwargs(name: str, kwargs: Mapping[str, Any]) -> None:
-    """Refuse the keywords evaluate() sets itself: the episode limit and termination measure survival."""
+    """Refuse values for OWN_ENV_KWARGS other than evaluate()'s: its episode limit and termination measure survival."""
     if "max_episode_steps" in kwargs:
         raise ValueError(f"{name} must not set max_episode_steps: max_steps is the episode limit")
     if not kwargs.get("terminate_when_unhealthy", True):

@@ -7,7 +7,7 @@ import numpy as np
 from gymnasium.spaces import Box
 from numpy.typing import ArrayLike
 
-from bh_dyn_env._checks import is_finite_number, nonnegative_array
+from bh_dyn_env._checks import checked_action, is_finite_number, nonnegative_array
 from bh_dyn_env.reference import BipedSpec, GaitParameters
 from bh_dyn_env.reference.lipm import as_gait
 from bh_dyn_env.reference.tracking import ReferenceTracker
@@ -85,11 +85,7 @@ class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def step(self, action):
         """Step the environment with the action plus noise, clipped to the action space."""
-        action = np.asarray(action)
-        if action.dtype.kind not in "fiub":  # strings, objects and complex numbers are not actions
-            raise ValueError(f"action must hold real numbers, got dtype {action.dtype}")
-        if action.shape != self._scale.shape:
-            raise ValueError(f"action must have shape {self._scale.shape}, got {action.shape}")
+        action = checked_action(action, self._scale.shape)
         noisy = action + self._scale * self._noise_rng.standard_normal(self._scale.shape)
         np.clip(noisy, self._low, self._high, out=noisy)
         return self.env.step(noisy.astype(self._dtype))

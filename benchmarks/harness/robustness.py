@@ -21,9 +21,6 @@ from harness.run import read_json
 from harness.spec import Experiment, TrainedPolicy
 
 REPORT = "robustness.json"
-# The evaluation's own episode limit and termination measure survival; an arm's keywords for
-# these shape its training only.
-EVALUATION_OWNS = ("max_episode_steps", "terminate_when_unhealthy")
 
 
 @dataclass(frozen=True)
@@ -45,7 +42,7 @@ class RobustnessEvaluation:
     max_steps: int
 
     def __call__(self, policy: TrainedPolicy) -> dict[str, float]:
-        from bh_dyn_env.evaluation import default_conditions, evaluate
+        from bh_dyn_env.evaluation import OWN_ENV_KWARGS, default_conditions, evaluate
 
         arm = policy.arm
         available = default_conditions(arm.env_id)
@@ -57,7 +54,8 @@ class RobustnessEvaluation:
             seeds=range(self.episodes),
             max_steps=self.max_steps,
             weights=policy.weights,
-            env_kwargs={key: value for key, value in arm.env_kwargs.items() if key not in EVALUATION_OWNS},
+            # An arm's episode limit and termination shape its training only.
+            env_kwargs={key: value for key, value in arm.env_kwargs.items() if key not in OWN_ENV_KWARGS},
             policy_name=f"{arm.label}, seed {policy.seed}",
         )
         if policy.directory is not None:

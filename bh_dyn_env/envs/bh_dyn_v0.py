@@ -12,7 +12,7 @@ from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.spaces import Box
 
 from bh_dyn_env import robot
-from bh_dyn_env._checks import is_finite_number, is_flag, real_pair, resolve_xml
+from bh_dyn_env._checks import checked_action, is_finite_number, is_flag, real_pair, resolve_xml
 from bh_dyn_env.reference import BipedSpec, GaitParameters
 from bh_dyn_env.reference.lipm import as_gait
 from bh_dyn_env.reference.tracking import ReferenceTracker, name_id
@@ -290,7 +290,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
             kwargs["camera_name"] = "track"  # Gymnasium's default free camera would not follow
         MujocoEnv.__init__(
             self,
-            str(resolve_xml(xml_file, robot.XML_DIR)),  # a name, else one of the package's files
+            str(resolve_xml(xml_file, robot.XML_DIR)),  # a bare name is one of the package's files
             frame_skip,
             observation_space=None,
             default_camera_config=default_camera_config,
@@ -391,12 +391,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         return np.concatenate(self._obs_views)
 
     def _check_action(self, action) -> np.ndarray:
-        if type(action) is not np.ndarray:
-            action = np.asarray(action)
-        if action.dtype.kind not in "fiub":  # strings, objects and complex numbers are not torques
-            raise ValueError(f"action must hold real numbers, got dtype {action.dtype}")
-        if action.shape != self._action_shape:
-            raise ValueError(f"action must have shape {self._action_shape}, got {action.shape}")
+        action = checked_action(action, self._action_shape)
         # One dot product finds NaN or inf; the exact test runs only if it overflowed.
         if not math.isfinite(action.dot(action)) and not np.isfinite(action).all():
             raise ValueError(f"action must be finite, got {action}")

@@ -62,7 +62,7 @@ def build_model(xml_file: str | Path = XML_FILE) -> mujoco.MjModel:
     Raises:
         ValueError: If the file is not a MuJoCo model with the humanoid's feet and leg joints.
     """
-    path = resolve_xml(xml_file, ASSETS_DIR)  # a path, else one of Gymnasium's assets (as Humanoid-v5 takes)
+    path = resolve_xml(xml_file, ASSETS_DIR)  # a bare name is one of Gymnasium's assets, as for Humanoid-v5
     try:
         spec = mujoco.MjSpec.from_file(str(path))
         model = spec.compile()

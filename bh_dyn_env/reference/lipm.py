@@ -39,8 +39,8 @@ class GaitParameters:
     The defaults are the paper's (its code's T_sup, T_dbl, step, feet spacing, swing height
     and placement weights), except ``com_height``, which the paper does not state: 0.81 m is,
     to the centimetre, the highest CoM plane at which our biped reaches 0.4 m steps within its
-    joint limits; and
-    ``launch_duration``, ours, as the paper does not say how its gait starts from rest.
+    joint limits; and ``launch_duration``, ours, as the paper does not say how its gait starts
+    from rest.
 
     Attributes:
         step_length: Forward distance between consecutive footholds (m).
