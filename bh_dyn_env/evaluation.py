@@ -306,7 +306,9 @@ class RobustnessReport:
             ax.set_title(label)
         axes[0, 0].set_ylim(0, 1.05)  # a rate: all-zero bars would otherwise get an arbitrary axis
         seeds = f"{len(self.seeds)} seed{'s' if len(self.seeds) != 1 else ''}"
-        fig.suptitle(f"{self.policy} on {self.env_id}: {seeds}, up to {self.max_steps} steps")
+        fig.suptitle(
+            f"{self.policy} on {self.env_id}: {seeds}, up to {self.max_steps} steps; mean over episodes, bars their std"
+        )
         path = Path(path)
         fig.savefig(path, dpi=100)
         plt.close(fig)

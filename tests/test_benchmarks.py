@@ -160,7 +160,8 @@ def test_smoke_metrics_match_the_logs(name, smoke_root):
         assert summary["n"] == len(per_seed)
         if per_seed:
             assert summary["mean"] == pytest.approx(np.mean(per_seed))
-            assert summary["std"] == pytest.approx(np.std(per_seed))
+            sample_std = np.std(per_seed, ddof=1) if len(per_seed) > 1 else None
+            assert summary["std"] == pytest.approx(sample_std)
 
 
 @pytest.mark.parametrize("name", [n for n, s in SCRIPTS.items() if s["front"]])
@@ -273,9 +274,9 @@ def test_summary_cells_say_how_many_seeds_have_a_figure():
     load_script("exp2_sac_reference")  # puts the harness on sys.path
     from harness.report import _cell
 
-    assert _cell({"mean": 47.0, "std": 0.0, "n": 1}, seeds=2) == "47 (1 of 2 seeds)"
+    assert _cell({"mean": 47.0, "std": None, "n": 1}, seeds=2) == "47 (1 of 2 seeds)"
     assert _cell({"mean": 40.0, "std": 2.0, "n": 2}, seeds=2) == "40 ± 2"
-    assert _cell({"mean": 40.0, "std": 0.0, "n": 1}, seeds=1) == "40"
+    assert _cell({"mean": 40.0, "std": None, "n": 1}, seeds=1) == "40"
     assert _cell({"mean": None, "std": None, "n": 0}, seeds=2) == "n/a"
 
 
@@ -302,6 +303,19 @@ def test_resume_with_more_chunks_is_remembered(smoke_root, tmp_path):
     again = run_script("exp1_td3_action_noise", "--resume", str(folder))
     assert again.returncode == 0, again.stderr[-3000:]
     assert json.loads((folder / "metrics.json").read_text())["steps_per_run"] == 3 * SMOKE_CHUNK
+
+
+def test_report_without_an_arms_timing(smoke_root, tmp_path):
+    """An arm none of whose runs wrote timing.json (none started, or all failed early) still gets a report."""
+    _, original = smoke("exp2_sac_reference", smoke_root)
+    folder = tmp_path / original.name
+    shutil.copytree(original, folder)
+    for run in run_dirs(folder, "without_reference"):
+        (run / "timing.json").unlink()
+    result = run_script("exp2_sac_reference", "--resume", str(folder))
+    assert result.returncode == 0, result.stderr[-3000:]
+    row = next(line for line in (folder / "summary.md").read_text().splitlines() if line.startswith("| without_"))
+    assert row.rstrip(" |").endswith("n/a")  # the wall-time column, which comes last
 
 
 @pytest.mark.parametrize(

@@ -189,5 +189,5 @@ def test_final_evaluations_plug_in(tmp_path):
     assert final["probe"]["steps"] == 150 and final["probe"]["seed"] == 3
     assert -1.0 <= final["probe"]["action_0"] <= 1.0
     summary = report.metrics["arms"]["with_reference"]["summary"]["final"]
-    assert summary["probe.steps"] == {"mean": 150.0, "std": 0.0, "n": 1}
+    assert summary["probe.steps"] == {"mean": 150.0, "std": None, "n": 1}
     assert "probe.action_0" in report.table

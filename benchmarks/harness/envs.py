@@ -16,6 +16,14 @@ from harness.spec import ArmSpec
 # summed scalars, and vectors averaged over the episode's steps (one column per component).
 SUMMED_INFO = ("mechanical_energy",)
 AVERAGED_INFO = {"tracking_error": ("com", "feet", "joints")}
+# What each diagnostic column holds, for the plots: the tracking errors are the env's squared
+# distances (both soles summed, all tracked joints summed), not distances.
+DIAGNOSTIC_UNITS = {
+    "mechanical_energy": "J",
+    "tracking_error_com": "squared, m²",
+    "tracking_error_feet": "squared, both soles, m²",
+    "tracking_error_joints": "squared, all joints, rad²",
+}
 
 
 class StopRequested(Exception):

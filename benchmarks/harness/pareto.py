@@ -3,7 +3,9 @@
 CAPQL is evaluated once per weight vector (``policy_evaluation_mo``), which yields an
 approximate Pareto front; a single-objective arm acts without weights and yields one point.
 Hypervolume, expected utility and cardinality come from ``morl_baselines.common``, of the
-non-dominated points (``filter_pareto_dominated``), as morl-baselines' own logging computes them.
+non-dominated points (``filter_pareto_dominated``), with morl-baselines' own indicator code. The
+points are undiscounted vector returns, which the reference point (floors x episode cap) bounds;
+morl-baselines' CAPQL logs its ``eval/hypervolume`` of discounted returns, which are not comparable.
 """
 
 from __future__ import annotations

@@ -8,7 +8,8 @@ time (``--resume`` on a finished experiment does so) and equals for equal logs.
 - ``reward_terms.png``: every reward term (and diagnostic) per episode, likewise.
 - ``pareto.png``: the last evaluation's points on the vector objectives (pairwise), and the
   hypervolume over training, for experiments that evaluate on them.
-- ``metrics.json`` and ``summary.md``: final figures per run and their mean and std over seeds.
+- ``metrics.json`` and ``summary.md``: final figures per run and their mean and sample standard
+  deviation over seeds.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from harness.envs import AVERAGED_INFO
+from harness.envs import AVERAGED_INFO, DIAGNOSTIC_UNITS
 from harness.logger import EPISODES_CSV, EVALS_CSV, FRONTS_CSV, LOSSES_CSV, rows_of
 from harness.robustness import plot_robustness
 from harness.run import read_json
@@ -122,11 +123,12 @@ def _objectives(point: Mapping[str, Any]) -> list[float]:
 
 
 def _spread(values: Sequence[float]) -> dict[str, float | int | None]:
-    """Mean and population std of the finite values, and how many there were."""
+    """Mean and sample std (n - 1 in the denominator; None for one value) of the finite values, and how many."""
     finite = [v for v in values if isinstance(v, int | float) and math.isfinite(v)]
     if not finite:
         return {"mean": None, "std": None, "n": 0}
-    return {"mean": statistics.fmean(finite), "std": statistics.pstdev(finite), "n": len(finite)}
+    std = statistics.stdev(finite) if len(finite) > 1 else None
+    return {"mean": statistics.fmean(finite), "std": std, "n": len(finite)}
 
 
 SUMMARY_METRICS = (
@@ -212,7 +214,7 @@ def _json_ready(value: Any) -> Any:
 
 
 def _cell(spread: Mapping[str, Any], seeds: int, digits: int = 4) -> str:
-    """Mean ± std over the seeds that have the figure, and how many those are when not all."""
+    """Mean ± sample std over the seeds that have the figure, and how many those are when not all."""
     if not spread["n"]:
         return "n/a"
     text = f"{spread['mean']:.{digits}g}"
@@ -221,12 +223,18 @@ def _cell(spread: Mapping[str, Any], seeds: int, digits: int = 4) -> str:
     return text if spread["n"] >= seeds else f"{text} ({spread['n']} of {seeds} seeds)"
 
 
+def _in_minutes(seconds: Mapping[str, Any]) -> dict[str, Any]:
+    """A spread of seconds in minutes; a run without timing (not started, or failed) has none."""
+    return {k: v / 60 if k != "n" and v is not None else v for k, v in seconds.items()}
+
+
 def summary_table(experiment: Experiment, metrics: Mapping[str, Any]) -> str:
-    """A Markdown table: per arm the final figures, mean ± std over seeds."""
+    """A Markdown table: per arm the final figures, mean ± sample std over seeds."""
     window = experiment.final_window
     lines = [
         f"{experiment.title} ({experiment.preset} preset, {len(experiment.seeds)} seeds, "
-        f"{experiment.total_steps:,} steps per run; final figures over the last {window:.0%} of each run)",
+        f"{experiment.total_steps:,} steps per run; final figures over the last {window:.0%} of each run, "
+        "mean ± sample std over seeds)",
         "",
     ]
     finals = sorted({k for arm in metrics["arms"].values() for k in arm["summary"]["final"]})
@@ -247,9 +255,7 @@ def summary_table(experiment: Experiment, metrics: Mapping[str, Any]) -> str:
         if experiment.front is not None:
             row += [_cell(summary["hypervolume"], seeds), _cell(summary["expected_utility"], seeds)]
         row += [_cell(summary["final"].get(k, {"n": 0}), seeds) for k in finals]
-        wall = summary["wall_seconds"]
-        minutes = {**wall, "mean": wall["mean"] / 60, "std": wall["std"] / 60}
-        row.append(_cell(minutes, seeds, 3) if wall["n"] else "n/a")
+        row.append(_cell(_in_minutes(summary["wall_seconds"]), seeds, 3))
         if experiment.front is not None:
             share = summary["eval_share"]
             row.append(f"{share['mean']:.1%}" if share["n"] else "n/a")
@@ -317,8 +323,8 @@ def _colors(experiment: Experiment) -> dict[str, str]:
     return {arm.name: f"C{i}" for i, arm in enumerate(experiment.arms)}
 
 
-def _subtitle(experiment: Experiment) -> str:
-    return f"{experiment.title}\n{experiment.preset} preset, seeds {list(experiment.seeds)}: mean, min-max band"
+def _subtitle(experiment: Experiment, shown: str = "mean over seeds, min-max band") -> str:
+    return f"{experiment.title}\n{experiment.preset} preset, seeds {list(experiment.seeds)}: {shown}"
 
 
 def plot_curves(experiment: Experiment, runs: Mapping[str, list[RunData]]) -> Path:
@@ -377,7 +383,8 @@ def _term_title(experiment: Experiment, term: str) -> str:
     if term.startswith("reward_"):
         return f"{term} per episode"
     averaged = any(term.startswith(f"{name}_") for name in AVERAGED_INFO)
-    return f"{term} (episode {'mean' if averaged else 'sum'})"
+    unit = f", {DIAGNOSTIC_UNITS[term]}" if term in DIAGNOSTIC_UNITS else ""
+    return f"{term} (episode {'mean' if averaged else 'sum'}{unit})"
 
 
 def plot_pareto(experiment: Experiment, runs: Mapping[str, list[RunData]]) -> Path:
@@ -407,11 +414,11 @@ def plot_pareto(experiment: Experiment, runs: Mapping[str, list[RunData]]) -> Pa
         ax.set_xlabel(names[i])
         ax.set_ylabel(names[j])
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8, title="filled: non-dominated")
+    # Dominance within each run: its front is what its hypervolume counts; runs are not pooled.
+    axes[0].legend(fontsize=8, title="filled: on its run's front\nhollow: dominated in its run")
     _plot_hypervolume(axes[-1], experiment, runs, colors)
-    fig.suptitle(
-        _subtitle(experiment) + f"; vector returns of the last evaluation, ref point {experiment.front.ref_point}"
-    )
+    shown = f"each run's vector returns at its last evaluation; ref point {experiment.front.ref_point}"
+    fig.suptitle(_subtitle(experiment, shown))
     path = experiment.directory / "pareto.png"
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -430,6 +437,6 @@ def _plot_hypervolume(ax, experiment: Experiment, runs: Mapping[str, list[RunDat
             ]
         )
         _draw(ax, np.array(steps), curves, arm.label, colors[arm.name])
-    ax.set_title("hypervolume")
+    ax.set_title("hypervolume (mean over seeds, min-max band)")
     ax.set_xlabel("environment steps")
     ax.grid(alpha=0.3)

@@ -111,11 +111,16 @@ def plot_robustness(experiment: Experiment, pyplot: Any) -> Path | None:
             x = np.arange(len(conditions)) + (i - (len(experiment.arms) - 1) / 2) * width
             mean, low, high = _mean_and_range(values)
             ax.bar(x, mean, width, yerr=[mean - low, high - mean], capsize=2, label=arm.label, color=f"C{i}")
+            for column in np.flatnonzero(np.isnan(mean)):  # no cost of transport below 5 cm of progress
+                ax.annotate("n/a", (x[column], 0), ha="center", va="bottom", fontsize=7)
         ax.set_xticks(range(len(conditions)), conditions, rotation=45, ha="right", fontsize=8)
         ax.set_title(label)
     axes[0].set_ylim(0, 1.05)  # a rate: all-zero bars would otherwise get an arbitrary axis
     axes[0].legend(fontsize=8)
-    fig.suptitle(f"{experiment.title}: final policies under perturbations ({experiment.preset} preset)")
+    fig.suptitle(
+        f"{experiment.title}: final policies under perturbations ({experiment.preset} preset); "
+        "mean over seeds, bars from the lowest seed to the highest"
+    )
     path = experiment.directory / "robustness.png"
     fig.savefig(path, dpi=100)
     pyplot.close(fig)
