@@ -146,7 +146,7 @@ def test_extends_periodically(reference):
     step = np.abs(np.diff(long.com, axis=0)).max()
     assert step < 1.0 * DT  # no jump at any wrap: under 1 m/s between samples
     assert long.com[-1, 1] > 30 * 0.35  # keeps walking forward
-    for bad in (0, -5, 2.5):
+    for bad in (0, -5, 2.5, True):
         with pytest.raises(ValueError, match="positive number of samples"):
             reference.extended(bad)
 
@@ -210,11 +210,85 @@ def test_bad_gait_parameters_raise(changes, message):
         GaitParameters(**changes)
 
 
-@pytest.mark.parametrize("arguments, message", [({"dt": "0.01"}, "dt"), ({"dt": DT, "home": ["standing"]}, "home")])
+@pytest.mark.parametrize(
+    "arguments, message",
+    [
+        ({"dt": "0.01"}, "dt"),
+        ({"dt": DT, "home": ["standing"]}, "home"),
+        ({"use_cache": "no"}, "use_cache"),
+        ({"gait": {"stride": 0.3}}, "gait has no parameter stride"),
+    ],
+)
 def test_bad_reference_arguments_raise(bh_model, arguments, message):
-    """A non-numeric sampling period or home posture raises a ValueError naming it."""
+    """A non-numeric sampling period or home posture, a non-bool cache flag or an unknown gait field is named."""
     with pytest.raises(ValueError, match=message):
-        generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(), use_cache=False, **arguments)
+        generate_reference(bh_model, robot.BIPED_SPEC, **{"gait": GaitParameters(), "use_cache": False, **arguments})
+
+
+def test_gait_dict_changes_the_default_gait(bh_model):
+    """A dict of gait fields, as YAML configs give, means the paper's gait with those fields changed."""
+    from_dict = generate_reference(bh_model, robot.BIPED_SPEC, {"step_length": 0.2}, DT)
+    assert from_dict is generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(step_length=0.2), DT)
+
+
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"root_body": None}, "root_body"),  # MuJoCo's name look-up crashed the interpreter on None
+        ({"feet": (None, "left_sole")}, "feet"),
+        ({"feet": ("right_sole",)}, "feet"),
+        ({"feet": "right_sole"}, "feet"),
+        ({"leg_joints": ()}, "leg_joints"),
+        ({"leg_joints": (None,)}, "leg_joints"),
+        ({"forward": (0.0, 0.0, 0.0)}, "forward"),
+        ({"forward": (0.0, 1.0, 1.0)}, "forward"),  # not horizontal
+        ({"forward": (0.0, 2.0, 0.0)}, "forward"),  # would double the forward reward
+        ({"forward": (True, 0, 0)}, "forward"),
+        ({"keyframe": 3}, "keyframe"),
+    ],
+)
+def test_bad_biped_spec_fields_raise(changes, message):
+    """A biped spec refuses names that are not names, a foot count other than two and a bad direction."""
+    with pytest.raises(ValueError, match=message):
+        dataclasses.replace(robot.BIPED_SPEC, **changes)
+
+
+def test_biped_spec_holds_plain_tuples():
+    """Lists and arrays become tuples of str and float, so the spec hashes and goes into the cache key."""
+    spec = dataclasses.replace(robot.BIPED_SPEC, feet=["right_sole", "left_sole"], forward=np.array([0.0, 1.0, 0.0]))
+    assert spec == robot.BIPED_SPEC and hash(spec) == hash(robot.BIPED_SPEC)
+    assert type(spec.forward[0]) is float
+
+
+@pytest.mark.parametrize(
+    "setting, message",
+    [
+        ({"max_step": -0.5}, "max_step"),  # stepped away from the target
+        ({"damping": -1.0}, "damping"),
+        ({"tolerance": float("nan")}, "tolerance"),
+        ({"max_iterations": 0}, "max_iterations"),
+        ({"max_iterations": 2.5}, "max_iterations"),
+    ],
+)
+def test_bad_ik_settings_raise(bh_model, setting, message):
+    """IK settings that would make the solver step away, divide by a negative damping or never run are named."""
+    from bh_dyn_env.reference.ik import WholeBodyIK
+
+    with pytest.raises(ValueError, match=message):
+        WholeBodyIK(bh_model, robot.BIPED_SPEC, **setting)
+
+
+def test_save_writes_the_named_file_and_load_names_a_foreign_one(reference, tmp_path):
+    """save writes the path it is given (NumPy would append .npz); load refuses other files by name."""
+    path = tmp_path / "walk.ref"
+    reference.save(path)
+    assert path.is_file() and not (tmp_path / "walk.ref.npz").exists()
+    np.testing.assert_array_equal(ReferenceTrajectory.load(path).qpos, reference.qpos)
+    (tmp_path / "notes.txt").write_text("not an archive")
+    np.savez(tmp_path / "other.npz", values=np.zeros(3))
+    for foreign in (tmp_path / "notes.txt", tmp_path / "other.npz"):
+        with pytest.raises(ValueError, match=f"{foreign.name} is not a trajectory"):
+            ReferenceTrajectory.load(foreign)
 
 
 def test_phase_durations_must_fit_the_sampling_period(bh_model):

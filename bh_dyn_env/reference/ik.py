@@ -13,10 +13,13 @@ with the simulated robot by construction.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+
+from bh_dyn_env._checks import is_finite_number, is_flag
 
 __all__ = ["BipedSpec", "IKError", "WholeBodyIK"]
 
@@ -43,6 +46,62 @@ class BipedSpec:
     leg_joints: tuple[str, ...]
     forward: tuple[float, float, float] = (0.0, 1.0, 0.0)
     keyframe: str | None = "home"
+
+    def __post_init__(self) -> None:
+        """Refuse what MuJoCo's name look-ups and the gait planner cannot take, naming the field."""
+        if not _is_name(self.root_body):
+            raise ValueError(f"root_body must be a body name, got {self.root_body!r}")
+        feet = _names(self.feet)
+        if feet is None or len(feet) != 2:
+            raise ValueError(f"feet must name two frames (right, left), got {self.feet!r}")
+        leg_joints = _names(self.leg_joints)
+        if not leg_joints:
+            raise ValueError(f"leg_joints must name at least one joint, got {self.leg_joints!r}")
+        forward = _horizontal_unit_vector(self.forward)
+        if forward is None:
+            raise ValueError(f"forward must be a horizontal unit vector (x, y, 0), got {self.forward!r}")
+        if self.keyframe is not None and not _is_name(self.keyframe):
+            raise ValueError(f"keyframe must be a keyframe name or None, got {self.keyframe!r}")
+        # Plain tuples: the spec is hashed, compared and written into the reference cache's key.
+        object.__setattr__(self, "feet", feet)
+        object.__setattr__(self, "leg_joints", leg_joints)
+        object.__setattr__(self, "forward", forward)
+
+
+def _is_name(value: object) -> bool:
+    return isinstance(value, str) and bool(value)
+
+
+def _names(value: object) -> tuple[str, ...] | None:
+    """``value`` as a tuple of names, or None if it is a single string or holds anything else."""
+    if isinstance(value, str):
+        return None
+    try:
+        names = tuple(value)
+    except TypeError:
+        return None
+    return names if all(_is_name(name) for name in names) else None
+
+
+def _horizontal_unit_vector(value: object) -> tuple[float, float, float] | None:
+    """``value`` as three floats (x, y, 0) with x^2 + y^2 = 1, or None if it is not one."""
+    if isinstance(value, str) or not hasattr(value, "__len__") or len(value) != 3:
+        return None
+    if not all(is_finite_number(v) for v in value):
+        return None
+    x, y, z = (float(v) for v in value)
+    return (x, y, z) if z == 0.0 and math.isclose(math.hypot(x, y), 1.0, rel_tol=1e-9) else None
+
+
+def _check_tuning(damping: float, tolerance: float, max_iterations: int, max_step: float) -> None:
+    """Raise a ValueError naming the first IK setting that would make the solver wrong or idle."""
+    if not (is_finite_number(damping) and damping >= 0):
+        raise ValueError(f"damping must be a non-negative number, got {damping!r}")
+    for name, value in (("tolerance", tolerance), ("max_step", max_step)):
+        if not (is_finite_number(value) and value > 0):
+            raise ValueError(f"{name} must be a positive number, got {value!r}")
+    if not (isinstance(max_iterations, int | np.integer) and not is_flag(max_iterations) and max_iterations >= 1):
+        raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
 
 
 class IKError(ValueError):
@@ -109,6 +168,7 @@ class WholeBodyIK:
         max_iterations: int = 100,
         max_step: float = 0.5,
     ):
+        _check_tuning(damping, tolerance, max_iterations, max_step)
         self.model = model
         self.data = mujoco.MjData(model)
         self.spec = spec

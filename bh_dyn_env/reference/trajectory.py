@@ -18,9 +18,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from bh_dyn_env._checks import is_finite_number
+from bh_dyn_env._checks import is_finite_number, is_flag
 from bh_dyn_env.reference.ik import BipedSpec, IKError, WholeBodyIK
-from bh_dyn_env.reference.lipm import GaitParameters, plan_gait
+from bh_dyn_env.reference.lipm import GaitParameters, as_gait, plan_gait
 
 __all__ = ["ReferenceTrajectory", "generate_reference", "home_qpos", "model_fingerprint"]
 
@@ -76,7 +76,7 @@ class ReferenceTrajectory:
 
     def extended(self, n: int) -> ReferenceTrajectory:
         """The first ``n`` samples, repeating the period as often as needed."""
-        if not (isinstance(n, (int, np.integer)) and n >= 1):
+        if not (isinstance(n, (int, np.integer)) and not is_flag(n) and n >= 1):
             raise ValueError(f"n must be a positive number of samples, got {n!r}")
         if n <= len(self):
             fields = {name: getattr(self, name)[:n] for name in ("com", "feet", "qpos", "stance")}
@@ -100,17 +100,25 @@ class ReferenceTrajectory:
         return 2 * np.pi * (((np.asarray(k) - self.periodic_start) % self.period) / self.period)
 
     def save(self, path: str | Path) -> None:
-        """Write the trajectory to an ``.npz`` file."""
+        """Write the trajectory to ``path``, as it is named (an ``.npz`` archive; no suffix is added)."""
         meta = {"dt": self.dt, "periodic_start": self.periodic_start, "period": self.period,
                 "root_qpos": self.root_qpos, "key": self.key}  # fmt: skip
-        np.savez_compressed(path, meta=json.dumps(meta), **{name: getattr(self, name) for name in _ARRAYS})
+        with open(path, "wb") as file:  # given a file, NumPy does not append ".npz" to the name
+            np.savez_compressed(file, meta=json.dumps(meta), **{name: getattr(self, name) for name in _ARRAYS})
 
     @classmethod
     def load(cls, path: str | Path) -> ReferenceTrajectory:
-        """Read a trajectory written by :meth:`save`."""
-        with np.load(path) as archive:
-            meta = json.loads(str(archive["meta"]))
-            return cls(**meta, **{name: archive[name] for name in _ARRAYS})
+        """Read a trajectory written by :meth:`save`.
+
+        Raises:
+            ValueError: If ``path`` holds no such trajectory (another archive, or not one at all).
+        """
+        try:
+            with np.load(path) as archive:
+                meta = json.loads(str(archive["meta"]))
+                return cls(**meta, **{name: archive[name] for name in _ARRAYS})
+        except (KeyError, TypeError, ValueError) as error:  # NumPy calls a non-archive "pickled data"
+            raise ValueError(f"{path} is not a trajectory written by ReferenceTrajectory.save ({error})") from error
 
 
 def home_qpos(model: mujoco.MjModel, spec: BipedSpec) -> np.ndarray:
@@ -145,7 +153,7 @@ def _key(
 def generate_reference(
     model: mujoco.MjModel,
     spec: BipedSpec,
-    gait: GaitParameters | None = None,
+    gait: GaitParameters | dict | None = None,
     dt: float = 0.01,
     use_cache: bool = True,
     home: np.ndarray | None = None,
@@ -155,7 +163,8 @@ def generate_reference(
     Args:
         model: The biped's MuJoCo model (not modified).
         spec: Names of root body, feet and leg joints.
-        gait: Gait parameters; the paper's by default.
+        gait: Gait parameters, or a dict of the fields that differ from the paper's; the
+            paper's by default.
         dt: Sampling period (s), normally the environment's control period.
         use_cache: Reuse a trajectory generated earlier in this process, or one shipped in
             the package's cache folder, when its fingerprint matches. ``False`` solves afresh
@@ -169,7 +178,11 @@ def generate_reference(
         ValueError: For bad gait parameters, names or home posture, or an :class:`IKError`
             when the IK cannot reach the planned targets within the joint limits.
     """
-    gait = GaitParameters() if gait is None else gait
+    if not isinstance(spec, BipedSpec):
+        raise ValueError(f"spec must be a BipedSpec, got {type(spec).__name__}")
+    gait = as_gait(gait, GaitParameters())
+    if not is_flag(use_cache):
+        raise ValueError(f"use_cache must be True or False, got {use_cache!r}")
     if not (is_finite_number(dt) and dt > 0):
         raise ValueError(f"dt must be a positive number, got {dt!r}")
     dt = float(dt)
