@@ -37,25 +37,39 @@ def real_pair(value: object) -> tuple[float, float] | None:
 
 
 def checked_action(action: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
-    """``action`` as an array of real numbers of ``shape``, or a ValueError saying what is wrong with it."""
+    """``action`` as an array of finite real numbers of ``shape``, or a ValueError saying what is wrong with it."""
     if type(action) is not np.ndarray:
         action = np.asarray(action)
     if action.dtype.kind not in "fiub":  # strings, objects and complex numbers are not actions
         raise ValueError(f"action must hold real numbers, got dtype {action.dtype}")
     if action.shape != shape:
         raise ValueError(f"action must have shape {shape}, got {action.shape}")
+    # One dot product finds NaN or inf; the exact test runs only if it overflowed.
+    if not math.isfinite(action.dot(action)) and not np.isfinite(action).all():
+        raise ValueError(f"action must be finite, got {action}")
     return action
+
+
+def mujoco_base(env: object, needed_by: str) -> object:
+    """The unwrapped MuJoCo environment under ``env``, or a ValueError saying ``needed_by`` needs one."""
+    base = getattr(env, "unwrapped", None)
+    if not all(hasattr(base, name) for name in ("model", "data", "dt")):
+        raise ValueError(f"{needed_by} needs a MuJoCo environment (with model, data and dt), got {base!r}")
+    return base
 
 
 def nonnegative_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
     """``value`` (a number, or an array broadcastable to ``shape``) as a new float array of ``shape``.
 
     Raises:
-        ValueError: Naming ``name``, if ``value`` is not numeric, does not broadcast to
+        ValueError: Naming ``name``, if ``value`` is not numeric (a string or bool), does not broadcast to
             ``shape``, or has an entry that is negative or not finite.
     """
     try:
-        array = np.broadcast_to(np.asarray(value, dtype=np.float64), shape)
+        given = np.asarray(value)
+        if given.dtype.kind not in "fiu":  # NumPy would turn "0.1" into 0.1 and True into 1.0
+            raise TypeError(f"dtype {given.dtype}")
+        array = np.broadcast_to(given.astype(np.float64), shape)
     except (TypeError, ValueError) as error:
         raise ValueError(f"{name} must be a number or an array of shape {shape}, got {value!r}") from error
     if not (np.isfinite(array).all() and (array >= 0).all()):

@@ -32,6 +32,7 @@ import mujoco
 import numpy as np
 
 import bh_dyn_env  # noqa: F401  (registers the environments)
+from bh_dyn_env._checks import is_flag, mujoco_base
 from bh_dyn_env.perturbations import FrictionScale, MassScale, ObservationNoise, Push, RoughTerrain
 from bh_dyn_env.reference.tracking import name_id
 
@@ -146,7 +147,7 @@ def hold_policy(env: gym.Env, kp: float = 500.0, kd: float = 5.0) -> Policy:
     Reads joint angles and rates from the simulation rather than the observation, so it works
     with any observation layout.
     """
-    base = env.unwrapped
+    base = mujoco_base(env, "hold_policy")
     model, data = base.model, base.data
     joints = model.actuator_trnid[:, 0]
     qpos, dofs = model.jnt_qposadr[joints], model.jnt_dofadr[joints]
@@ -366,24 +367,37 @@ def evaluate(
             action, or a :class:`Baseline` built for each condition's environment.
         env_id: A registered environment of this package (its info carries the measurements).
         conditions: Perturbation conditions; ``default_conditions(env_id)`` by default.
-        seeds: One episode per seed and condition; the same seeds for every condition.
+        seeds: One episode per seed and condition; the same distinct seeds for every condition.
         max_steps: Episode length limit (steps); reaching it counts as survival.
-        weights: Preference weights for a multi-objective agent.
+        weights: Preference weights for a multi-objective agent (not for a :class:`Baseline`).
         env_kwargs: Keyword arguments for every environment (e.g. ``use_reference=False``);
             not ``max_episode_steps`` (``max_steps`` is the limit) nor
-            ``terminate_when_unhealthy=False`` (survival is read from the termination).
+            ``terminate_when_unhealthy=False`` (survival is read from the termination), nor a
+            keyword that a condition sets (the rough ground's ``xml_file``).
+
+    Raises:
+        ValueError: Naming the argument, for any of the above.
         policy_name: Name in the report; the policy's class name by default.
     """
     conditions = default_conditions(env_id) if conditions is None else tuple(conditions)
-    seeds = tuple(int(s) for s in seeds)
-    if not seeds:
-        raise ValueError("seeds must name at least one seed")
-    if max_steps < 1:
+    seeds = _checked_seeds(seeds)
+    if not (isinstance(max_steps, int | np.integer) and not is_flag(max_steps) and max_steps >= 1):
         raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
+    max_steps = int(max_steps)
+    if weights is not None and isinstance(policy, Baseline):
+        raise ValueError(f"weights were given, but the baseline {policy.name!r} takes none")
     env_kwargs = {} if env_kwargs is None else env_kwargs
     _check_env_kwargs("env_kwargs", env_kwargs)
+    if not conditions or not all(isinstance(c, Condition) for c in conditions):
+        raise ValueError(f"conditions must be one or more Condition, got {conditions!r}")
     for condition in conditions:
         _check_env_kwargs(f"condition {condition.name!r}'s env_kwargs", condition.env_kwargs)
+        clashes = sorted(k for k in condition.env_kwargs if k in env_kwargs)
+        if clashes:  # the condition's value would silently replace the caller's
+            raise ValueError(
+                f"condition {condition.name!r} sets {', '.join(clashes)}, which env_kwargs sets too: "
+                "leave the condition out or the keyword"
+            )
     names = [c.name for c in conditions]
     if len(set(names)) != len(names):
         raise ValueError(f"condition names must be unique, got {names}")
@@ -402,6 +416,16 @@ def evaluate(
     if policy_name is None:
         policy_name = policy.name if isinstance(policy, Baseline) else type(policy).__name__
     return RobustnessReport(env_id, policy_name, max_steps, seeds, tuple(results))
+
+
+def _checked_seeds(seeds: Sequence[int]) -> tuple[int, ...]:
+    """``seeds`` as a tuple of distinct integers (NumPy's too; not bools, floats or a string)."""
+    given = tuple(seeds) if isinstance(seeds, Sequence | range | np.ndarray) and not isinstance(seeds, str) else None
+    if not given or not all(isinstance(s, int | np.integer) and not is_flag(s) for s in given):
+        raise ValueError(f"seeds must be a sequence of one or more integers, got {seeds!r}")
+    if len(set(given)) != len(given):
+        raise ValueError(f"seeds must be distinct, got {seeds!r}")
+    return tuple(int(s) for s in given)
 
 
 def _check_env_kwargs(name: str, kwargs: Mapping[str, Any]) -> None:
@@ -473,7 +497,12 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
     if unavailable:
         parser.error(f"--conditions {', '.join(sorted(unavailable))} not available for {args.env}")
     conditions = [c for c in available if c.name in chosen]
-    report = evaluate(policy, args.env, conditions, range(args.seeds), args.max_steps, env_kwargs=args.env_kwargs)
+    if args.out.exists() and not args.out.is_dir():  # found before the episodes run, not after
+        parser.error(f"--out {args.out} is a file, not a folder")
+    try:
+        report = evaluate(policy, args.env, conditions, range(args.seeds), args.max_steps, env_kwargs=args.env_kwargs)
+    except ValueError as error:  # a bad --env or --env-kwargs, named by evaluate or the environment
+        parser.error(str(error))
     args.out.mkdir(parents=True, exist_ok=True)
     written = [report.save_json(args.out / "robustness.json")]
     print(report.table())

@@ -19,7 +19,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from bh_dyn_env._checks import is_finite_number, nonnegative_array, real_pair
+from bh_dyn_env._checks import is_finite_number, mujoco_base, nonnegative_array, real_pair
 from bh_dyn_env.wrappers import stream_key
 
 __all__ = ["FrictionScale", "MassScale", "ObservationNoise", "Push", "RoughTerrain"]
@@ -87,8 +87,8 @@ class Push(_SeededWrapper):
             raise ValueError(f"speed must be a non-negative number, got {speed!r}")
         if not (is_finite_number(interval) and interval > 0):
             raise ValueError(f"interval must be a positive number, got {interval!r}")
+        base = mujoco_base(env, "Push")
         super().__init__(env, speed=speed, interval=interval, root_body=root_body)
-        base = env.unwrapped
         name = root_body if root_body is not None else _default_root_body(base)
         if not isinstance(name, str):
             raise ValueError(f"root_body must be a body name, got {name!r}")
@@ -125,11 +125,23 @@ def _default_root_body(base: gym.Env) -> str:
     return spec.root_body
 
 
+def _refuse_stacking(wrapper_type: type, env: gym.Env) -> None:
+    """A model-writing wrapper over another of its class: the inner one writes last, at its reset,
+    and would silently undo the outer one's change."""
+    inner = env
+    while isinstance(inner, gym.Wrapper):
+        if type(inner) is wrapper_type:
+            raise ValueError(f"env is already wrapped in {wrapper_type.__name__}: use one, with the combined setting")
+        inner = inner.env
+
+
 class _ModelScale(_SeededWrapper):
     """Scales a model field from its nominal value at every reset."""
 
     def __init__(self, env: gym.Env, scale: Scale, name: str):
         checked = _checked_scale(name, scale)
+        mujoco_base(env, type(self).__name__)
+        _refuse_stacking(type(self), env)
         super().__init__(env, scale=scale)
         self._scale = checked
 
@@ -149,7 +161,7 @@ class FrictionScale(_ModelScale):
     friction of every contact by the same factor.
 
     Args:
-        env: A MuJoCo environment.
+        env: A MuJoCo environment, not already wrapped in ``FrictionScale``.
         scale: Friction factor, or a ``(low, high)`` range sampled at each reset.
 
     Example:
@@ -172,7 +184,7 @@ class MassScale(_ModelScale):
     """Scale the mass and inertia of every link; a range is sampled per link at each reset.
 
     Args:
-        env: A MuJoCo environment.
+        env: A MuJoCo environment, not already wrapped in ``MassScale``.
         scale: Mass factor for all links, or a ``(low, high)`` range sampled per link.
 
     Example:
@@ -214,6 +226,8 @@ class ObservationNoise(_SeededWrapper, gym.ObservationWrapper):
     """
 
     def __init__(self, env: gym.Env, sigma: float | np.ndarray = 0.01):
+        if not isinstance(env.observation_space, gym.spaces.Box):
+            raise ValueError(f"ObservationNoise needs a Box observation space, got {env.observation_space}")
         sigma_array = nonnegative_array("sigma", sigma, env.observation_space.shape)
         _SeededWrapper.__init__(self, env, sigma=sigma)
         self._sigma = sigma_array
@@ -237,9 +251,11 @@ class RoughTerrain(_SeededWrapper):
     starts standing.
 
     Args:
-        env: A MuJoCo environment built on a model with the ``terrain`` height field.
+        env: A MuJoCo environment built on a model with the ``terrain`` height field, not
+            already wrapped in ``RoughTerrain``.
         height: Highest bump (m), at most the height field's elevation.
-        wavelength: Typical distance between bumps (m).
+        wavelength: Typical distance between bumps (m), at least the height field's sample
+            spacing.
         flat_radius: Radius of the level patch around the origin (m).
 
     Example:
@@ -251,7 +267,8 @@ class RoughTerrain(_SeededWrapper):
     """
 
     def __init__(self, env: gym.Env, height: float = 0.03, wavelength: float = 0.4, flat_radius: float = 0.8):
-        model = env.unwrapped.model
+        model = mujoco_base(env, "RoughTerrain").model
+        _refuse_stacking(type(self), env)
         hfield = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, "terrain")
         if hfield < 0:
             raise ValueError(
@@ -260,8 +277,12 @@ class RoughTerrain(_SeededWrapper):
         elevation = float(model.hfield_size[hfield, 2])
         if not (is_finite_number(height) and 0 <= height <= elevation):
             raise ValueError(f"height must be in [0, {elevation}] (the height field's elevation), got {height!r}")
-        if not (is_finite_number(wavelength) and wavelength > 0):
-            raise ValueError(f"wavelength must be a positive number, got {wavelength!r}")
+        # Bumps finer than the height field's samples cannot be drawn (and their grid would not fit in memory).
+        spacing = 2 * float(model.hfield_size[hfield, 0]) / (int(model.hfield_ncol[hfield]) - 1)
+        if not (is_finite_number(wavelength) and wavelength >= spacing):
+            raise ValueError(
+                f"wavelength must be at least the height field's sample spacing ({spacing:.3g} m), got {wavelength!r}"
+            )
         if not (is_finite_number(flat_radius) and flat_radius >= 0):
             raise ValueError(f"flat_radius must be a non-negative number, got {flat_radius!r}")
         super().__init__(env, height=height, wavelength=wavelength, flat_radius=flat_radius)

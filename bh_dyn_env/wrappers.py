@@ -7,7 +7,7 @@ import numpy as np
 from gymnasium.spaces import Box
 from numpy.typing import ArrayLike
 
-from bh_dyn_env._checks import checked_action, is_finite_number, nonnegative_array
+from bh_dyn_env._checks import checked_action, is_finite_number, mujoco_base, nonnegative_array
 from bh_dyn_env.reference import BipedSpec, GaitParameters
 from bh_dyn_env.reference.lipm import as_gait
 from bh_dyn_env.reference.tracking import ReferenceTracker
@@ -34,7 +34,8 @@ class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     Each action dimension ``i`` receives noise of standard deviation
     ``sigma * (high[i] - low[i]) / 2``, a fraction of its half-range, and the noisy action is
-    clipped to the action space, so the environment only ever sees valid actions. The noise
+    clipped to the action space, so the environment only ever sees valid actions (a NaN or
+    infinite action is refused, as the package's envs refuse it). The noise
     comes from a generator of the wrapper's own, seeded by ``reset(seed=...)`` and continued
     over later resets without a seed, as Gymnasium's ``np_random`` is: seeded runs reproduce,
     and the environment's own random numbers are those it draws without the wrapper. Rewards
@@ -59,7 +60,8 @@ class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     Raises:
         ValueError: If ``env``'s action space is not a bounded ``Box``, or ``sigma`` is not
-            finite and non-negative or does not match the action shape.
+            finite and non-negative or does not match the action shape; from ``step``, if an
+            action is not finite or not of the action shape.
     """
 
     def __init__(self, env: gym.Env, sigma: float | ArrayLike = 0.1):
@@ -89,6 +91,11 @@ class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
         noisy = action + self._scale * self._noise_rng.standard_normal(self._scale.shape)
         np.clip(noisy, self._low, self._high, out=noisy)
         return self.env.step(noisy.astype(self._dtype))
+
+
+def _pays_own_robustness(base: gym.Env) -> bool:
+    """Whether ``base`` is one of the package's envs with its robustness term on."""
+    return bool(getattr(base, "_use_reference", False)) and getattr(base, "_robustness_reward_weight", 0.0) != 0.0
 
 
 class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -143,9 +150,10 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         joint_tracking_weight: $w_j$.
 
     Raises:
-        ValueError: If ``env`` is not a single-objective MuJoCo environment, a weight is not
-            finite, a name of ``spec`` is not in the model, or the gait is not reachable
-            (:class:`bh_dyn_env.reference.IKError`).
+        ValueError: If ``env`` is not a single-objective MuJoCo environment or pays a
+            robustness term of its own (the package's envs, unless made with
+            ``use_reference=False``), a weight is not finite, a name of ``spec`` is not in the
+            model, or the gait is not reachable (:class:`bh_dyn_env.reference.IKError`).
     """
 
     def __init__(
@@ -170,11 +178,14 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
             joint_tracking_weight=joint_tracking_weight,
         )
         gym.Wrapper.__init__(self, env)
-        base = env.unwrapped
-        if not all(hasattr(base, name) for name in ("model", "data", "dt")):
-            raise ValueError(f"env must be a MuJoCo environment (with model, data and dt), got {base!r}")
+        base = mujoco_base(env, "LIPMTrackingReward")
         if hasattr(base, "reward_space"):
             raise ValueError("env must be single-objective; its unwrapped env declares a reward_space")
+        if _pays_own_robustness(base):  # its info's reward_robustness would be overwritten, the term paid twice
+            raise ValueError(
+                f"{type(base).__name__} pays a robustness term of its own: make it with use_reference=False "
+                "(as the wrapper then restores it) or set its gait and weights instead"
+            )
         if not isinstance(spec, BipedSpec):
             raise ValueError(f"spec must be a BipedSpec, got {spec!r}")
         gait = as_gait(gait, GaitParameters())

@@ -136,6 +136,29 @@ def test_stacked_perturbations_draw_independently():
     assert (observation - clean).std() == pytest.approx(0.05 * np.sqrt(2), rel=0.08)
 
 
+@pytest.mark.parametrize(
+    "stack",
+    [
+        lambda env: FrictionScale(FrictionScale(env, scale=2.0), scale=0.5),
+        lambda env: MassScale(FrictionScale(MassScale(env, scale=2.0), scale=0.5), scale=1.1),
+        lambda env: RoughTerrain(RoughTerrain(env, height=0.01), height=0.05),
+    ],
+)
+def test_model_writing_wrappers_refuse_a_copy_beneath(stack):
+    """A copy beneath writes the model last, at its reset: x2 under x0.5 gave x2, not x1. Stacking is refused."""
+    with pytest.raises(ValueError, match="already wrapped in"):
+        stack(gym.make("bh-dyn-v0", xml_file="scene_rough.xml"))
+
+
+def test_different_model_scales_compose():
+    """Friction and mass scaling write different fields, so they stack."""
+    env = FrictionScale(MassScale(gym.make("bh-dyn-v0"), scale=1.2), scale=0.5)
+    friction, mass = env.unwrapped.model.geom_friction[:, 0].copy(), env.unwrapped.model.body_mass.copy()
+    env.reset(seed=0)
+    np.testing.assert_allclose(env.unwrapped.model.geom_friction[:, 0], 0.5 * friction)
+    np.testing.assert_allclose(env.unwrapped.model.body_mass, 1.2 * mass)
+
+
 def test_scales_and_push_accept_arrays_and_any_humanoid():
     """A (low, high) NumPy array is a scale range, and Push kicks a named body of any MuJoCo env."""
     env = FrictionScale(gym.make("bh-dyn-v0"), scale=np.array([0.5, 0.6]))
@@ -168,10 +191,18 @@ def test_scales_and_push_accept_arrays_and_any_humanoid():
         (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma=[0.1, 0.2]), "sigma"),
         (lambda: RoughTerrain(gym.make("bh-dyn-v0")), "scene_rough.xml"),
         (lambda: RoughTerrain(gym.make("bh-dyn-v0", xml_file="scene_rough.xml"), height=0.5), "height"),
+        # Finer than the height field's samples: the bump grid asked for hundreds of TiB.
+        (lambda: RoughTerrain(gym.make("bh-dyn-v0", xml_file="scene_rough.xml"), wavelength=1e-6), "wavelength"),
+        (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma="0.05"), "sigma"),
+        (lambda: ObservationNoise(gym.make("FrozenLake-v1")), "Box observation space"),
+        (lambda: Push(gym.make("CartPole-v1"), root_body="pole"), "MuJoCo environment"),
+        (lambda: FrictionScale(gym.make("CartPole-v1")), "MuJoCo environment"),
+        (lambda: RoughTerrain(gym.make("CartPole-v1")), "MuJoCo environment"),
+        (lambda: hold_policy(gym.make("CartPole-v1")), "MuJoCo environment"),
     ],
 )
 def test_perturbation_argument_errors(factory, message):
-    """Bad wrapper arguments raise a ValueError naming the argument."""
+    """Bad wrapper arguments, or an env the wrapper cannot act on, raise a ValueError naming them."""
     with pytest.raises(ValueError, match=message):
         factory()
 
@@ -264,6 +295,36 @@ def test_evaluate_argument_errors():
         evaluate(BASELINES["zero"], env_kwargs={"terminate_when_unhealthy": False})
     with pytest.raises(ValueError, match="condition 'long'.*max_episode_steps"):
         evaluate(BASELINES["zero"], conditions=[Condition("long", "", env_kwargs={"max_episode_steps": 5})])
+
+
+@pytest.mark.parametrize(
+    "arguments, message",
+    [
+        ({"seeds": (0.7, 1.9)}, "seeds must be a sequence of one or more integers"),  # were truncated to (0, 1)
+        ({"seeds": "01"}, "seeds must be a sequence"),
+        ({"seeds": (True,)}, "seeds must be a sequence"),
+        ({"seeds": 5}, "seeds must be a sequence"),
+        ({"seeds": (0, 0)}, "seeds must be distinct"),  # counted one episode twice
+        ({"max_steps": True}, "max_steps"),
+        ({"max_steps": "3"}, "max_steps"),
+        ({"conditions": []}, "conditions must be one or more"),
+        ({"weights": (1.0, 0.0, 0.0)}, "takes none"),  # a baseline ignored them
+        # The rough condition's scene replaced the caller's model without a word.
+        ({"env_kwargs": {"xml_file": "scene.xml"}}, "condition 'rough_0.03' sets xml_file"),
+    ],
+)
+def test_evaluate_refuses_what_it_would_silently_change(arguments, message):
+    """Arguments evaluate() used to truncate, count twice, ignore or override are named instead."""
+    with pytest.raises(ValueError, match=message):
+        evaluate(BASELINES["zero"], **{"max_steps": 5, **arguments})
+
+
+def test_evaluation_command_checks_the_output_folder_first(tmp_path, capsys):
+    """--out naming a file stops the command before any episode runs (it failed after them all)."""
+    (tmp_path / "results").write_text("taken")
+    with pytest.raises(SystemExit) as stopped:
+        evaluation_main(["--out", str(tmp_path / "results"), "--seeds", "1", "--max-steps", "5"])
+    assert stopped.value.code == 2 and "is a file, not a folder" in capsys.readouterr().err
 
 
 def test_evaluation_command(tmp_path):

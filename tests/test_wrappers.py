@@ -171,9 +171,9 @@ def test_make_recreates_the_wrapper():
     assert isinstance(remade, ActionNoise) and remade.sigma.tolist() == [0.2] * 14
 
 
-@pytest.mark.parametrize("sigma", [-0.1, float("nan"), float("inf"), "loud", [0.1, 0.2]])
+@pytest.mark.parametrize("sigma", [-0.1, float("nan"), float("inf"), "loud", [0.1, 0.2], "0.1", True])
 def test_bad_sigma_is_named(sigma):
-    """A negative, non-finite, non-numeric or wrongly shaped sigma raises a ValueError naming sigma."""
+    """A negative, non-finite, non-numeric (a numeric string or a bool too) or wrongly shaped sigma is named."""
     with pytest.raises(ValueError, match="sigma"):
         ActionNoise(RecordingEnv(), sigma=sigma)
 
@@ -195,6 +195,18 @@ def test_wrong_action_is_named():
         env.step(np.zeros(3, dtype=np.float32))
     with pytest.raises(ValueError, match="real numbers"):
         env.step(["0.5"] * env.action_space.shape[0])
+
+
+@pytest.mark.parametrize("env_id", ["bh-dyn-v0", "Humanoid-v5"])
+@pytest.mark.parametrize("bad", [np.inf, np.nan])
+def test_non_finite_action_is_refused_not_clipped(env_id, bad):
+    """A NaN or infinite action is refused as the package's envs refuse it, not clipped or passed to MuJoCo."""
+    env = ActionNoise(gym.make(env_id), sigma=0.0)
+    env.reset(seed=0)
+    action = np.zeros(env.action_space.shape, dtype=np.float32)
+    action[0] = bad
+    with pytest.raises(ValueError, match="finite"):
+        env.step(action)
 
 
 # --------------------------------------------------------------------------- LIPMTrackingReward
@@ -294,6 +306,8 @@ def test_tracking_wrapper_arguments_are_validated():
         LIPMTrackingReward(gym.make("Humanoid-v5"), spec, 0.4)
     with pytest.raises(ValueError, match="step_lenght"):
         LIPMTrackingReward(gym.make("Humanoid-v5"), spec, {"step_lenght": 0.3})
+    with pytest.raises(ValueError, match="use_reference=False"):  # it would pay the term twice
+        LIPMTrackingReward(gym.make("humanoid-lipm-v0"), humanoid_model.BIPED_SPEC, gait)
 
 
 def test_tracking_wrapper_takes_a_gait_dict():

@@ -390,15 +390,8 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
             return np.concatenate([*self._obs_views, (math.sin(phase), math.cos(phase))])
         return np.concatenate(self._obs_views)
 
-    def _check_action(self, action) -> np.ndarray:
-        action = checked_action(action, self._action_shape)
-        # One dot product finds NaN or inf; the exact test runs only if it overflowed.
-        if not math.isfinite(action.dot(action)) and not np.isfinite(action).all():
-            raise ValueError(f"action must be finite, got {action}")
-        return action
-
     def step(self, action):
-        action = self._check_action(action)
+        action = checked_action(action, self._action_shape)
         d = self.data
         np.minimum(np.maximum(action, self._ctrl_low), self._ctrl_high, out=self._ctrl)
         mujoco.mj_step(self.model, d, nstep=self.frame_skip)
