@@ -14,6 +14,7 @@ panels and every reward term per episode.
 
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -46,8 +47,9 @@ class Args(ExperimentArgs):
     def check(self) -> None:
         super().check()
         for name in ("exploration_sigma", "actuator_sigma"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")
         self.td3.check()
 
 

@@ -330,6 +330,12 @@ def test_report_without_an_arms_timing(smoke_root, tmp_path):
         (["--front.n-weights", "100", "--front.episodes", "5"], "more than front.max_cost"),
         (["--mo-env-id", "mo-humanoid-v4"], "cannot be evaluated on the vector objectives"),
         (["--sac.ent-coef", "often"], "sac.ent_coef must be"),
+        (["--sac.ent-coef", "auto_inf"], "sac.ent_coef must be"),  # trained into NaN
+        (["--sac.ent-coef", "-1"], "sac.ent_coef must be"),
+        (["--front.n-weights", "2"], "front.n_weights (2) must be at least the number of objectives (3)"),
+        (["--front.eu-weights", "1"], "front.eu_weights"),
+        # Found after the whole training budget before: the robustness evaluation reads bh_dyn_env's info.
+        (["--env-id", "Humanoid-v5", "--mo-env-id", "mo-humanoid-v5", "--front.ref-point", "0", "0"], "robustness"),
         (["--budget.chunks", "0"], "budget.chunks must be a positive integer"),
         (["--resume", "/nonexistent/experiment"], "no experiment there"),
         (["--robustness.conditions", "earthquake"], "robustness.conditions: earthquake not available"),

@@ -22,6 +22,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal, TypeVar
 
+import gymnasium as gym
 import tyro
 
 Preset = Literal["smoke", "short", "paper"]
@@ -231,6 +232,11 @@ class RobustnessConfig:
 
         _positive_int("robustness.episodes", self.episodes)
         _positive_int("robustness.max_steps", self.max_steps)
+        if self.enabled and not _is_package_env(env_id):  # found before training, not after it
+            raise ValueError(
+                f"robustness: {env_id!r} is not an environment of bh_dyn_env, whose info the evaluation "
+                "reads; pass --robustness.no-enabled"
+            )
         unknown = set(self.conditions) - {c.name for c in default_conditions(env_id)}
         if unknown:
             raise ValueError(f"robustness.conditions: {', '.join(sorted(unknown))} not available for {env_id}")
@@ -242,6 +248,19 @@ class RobustnessConfig:
         if not self.enabled:
             return {}
         return {"robustness": RobustnessEvaluation(self.conditions, self.episodes, self.max_steps)}
+
+
+def _is_package_env(env_id: str) -> bool:
+    """Whether ``env_id`` makes one of bh_dyn_env's bipeds (what the robustness evaluation needs)."""
+    import bh_dyn_env  # noqa: F401  (registers the package's environments)
+
+    try:
+        env = gym.make(env_id, disable_env_checker=True)
+    except gym.error.Error:
+        return False
+    found = hasattr(env.unwrapped, "biped_spec")
+    env.close()
+    return found
 
 
 @dataclass
@@ -437,20 +456,23 @@ def parse_coefficient(text: str) -> float | str:
 
 
 def _coefficient(name: str, text: str, auto_prefix: bool) -> None:
+    """An entropy coefficient (``auto_prefix``: non-negative, or 'auto_<positive initial value>') or target."""
     value = parse_coefficient(text)
     if isinstance(value, float):
-        if not math.isfinite(value):
-            raise ValueError(f"{name} must be finite, got {text!r}")
+        if not math.isfinite(value) or (auto_prefix and value < 0):
+            kind = "a non-negative number" if auto_prefix else "a finite number"
+            raise ValueError(f"{name} must be {kind} or 'auto', got {text!r}")
         return
     if value == "auto":
         return
     if auto_prefix and value.startswith("auto_"):
         try:
-            if float(value[5:]) > 0:
-                return
+            initial = float(value[5:])
         except ValueError:
-            pass
-    allowed = "a number, 'auto' or 'auto_<positive number>'" if auto_prefix else "a number or 'auto'"
+            initial = math.nan
+        if math.isfinite(initial) and initial > 0:  # SB3 takes the log of it
+            return
+    allowed = "a non-negative number, 'auto' or 'auto_<positive number>'" if auto_prefix else "a number or 'auto'"
     raise ValueError(f"{name} must be {allowed}, got {text!r}")
 
 
