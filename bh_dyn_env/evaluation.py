@@ -368,7 +368,8 @@ def evaluate(
         env_id: A registered environment of this package (its info carries the measurements).
         conditions: Perturbation conditions; ``default_conditions(env_id)`` by default.
         seeds: One episode per seed and condition; the same distinct seeds for every condition.
-        max_steps: Episode length limit (steps); reaching it counts as survival.
+        max_steps: Episode length limit (steps); reaching it counts as survival. The default
+            push conditions kick every 2 s: a limit under 2 s meets none, and they read as nominal.
         weights: Preference weights for a multi-objective agent (not for a :class:`Baseline`).
         env_kwargs: Keyword arguments for every environment (e.g. ``use_reference=False``);
             not ``max_episode_steps`` (``max_steps`` is the limit) nor
@@ -478,7 +479,12 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
         help="keyword arguments of the environment as the policy was trained on, as JSON: '{\"use_reference\": false}'",
     )
     parser.add_argument("--seeds", type=int, default=5, help="episodes per condition, seeds 0..N-1")
-    parser.add_argument("--max-steps", type=int, default=1000, help="episode length limit (steps)")
+    parser.add_argument(
+        "--max-steps",
+        type=int,
+        default=1000,
+        help="episode length limit (steps); the push conditions kick every 2 s, so below 2 s of steps none comes",
+    )
     parser.add_argument("--conditions", nargs="+", choices=names, help="conditions to run (default: all for --env)")
     parser.add_argument("--out", type=Path, default=Path("robustness"), help="output folder")
     args = parser.parse_args(argv)

@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 
 from bh_dyn_env._checks import is_finite_number, mujoco_base, nonnegative_array, real_pair
-from bh_dyn_env.wrappers import stream_key
+from bh_dyn_env.wrappers import recorded, stream_key
 
 __all__ = ["FrictionScale", "MassScale", "ObservationNoise", "Push", "RoughTerrain"]
 
@@ -49,7 +49,7 @@ class _SeededWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """
 
     def __init__(self, env: gym.Env, **kwargs):
-        gym.utils.RecordConstructorArgs.__init__(self, **kwargs)
+        gym.utils.RecordConstructorArgs.__init__(self, **{name: recorded(value) for name, value in kwargs.items()})
         gym.Wrapper.__init__(self, env)
         self._rng = np.random.default_rng()
         self._stream = stream_key(self, env, zlib.crc32(type(self).__name__.encode()))

@@ -19,6 +19,11 @@ __all__ = ["ActionNoise", "LIPMTrackingReward"]
 _NOISE_STREAM = 0x4E4F495345  # "NOISE"
 
 
+def recorded(value: object) -> object:
+    """A constructor argument as the env spec records it: arrays as lists, so ``spec.to_json()`` works."""
+    return value.tolist() if isinstance(value, np.ndarray) else value
+
+
 def stream_key(wrapper: gym.Wrapper, env: gym.Env, tag: int) -> tuple[int, ...]:
     """The ``SeedSequence`` spawn key of a wrapper's private stream: its tag, and, when it wraps
     others of its class, how many, so that stacked copies draw independent numbers."""
@@ -65,7 +70,7 @@ class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """
 
     def __init__(self, env: gym.Env, sigma: float | ArrayLike = 0.1):
-        gym.utils.RecordConstructorArgs.__init__(self, sigma=sigma)
+        gym.utils.RecordConstructorArgs.__init__(self, sigma=recorded(sigma))
         gym.Wrapper.__init__(self, env)
         space = env.action_space
         if not (isinstance(space, Box) and space.is_bounded()):
@@ -171,7 +176,7 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self,
             spec=spec,
             gait=gait,
-            home=home,
+            home=recorded(home),
             robustness_reward_weight=robustness_reward_weight,
             com_tracking_weight=com_tracking_weight,
             feet_tracking_weight=feet_tracking_weight,
@@ -207,6 +212,12 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
             * np.array([com_tracking_weight, feet_tracking_weight, joint_tracking_weight])
         )
         self._step_index = 0
+
+    def __setstate__(self, state: dict) -> None:
+        # Pickling and deepcopy copy the tracker's views of MjData into frozen arrays, while the
+        # wrapped env is made afresh (EzPickle): measure the new env's simulation instead.
+        self.__dict__.update(state)
+        self._tracker.bind(self.env.unwrapped.data)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Reset the environment and the reference clock; ``info`` gains the first targets."""

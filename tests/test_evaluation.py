@@ -150,6 +150,28 @@ def test_model_writing_wrappers_refuse_a_copy_beneath(stack):
         stack(gym.make("bh-dyn-v0", xml_file="scene_rough.xml"))
 
 
+def test_wrapped_spec_with_array_arguments_round_trips_through_json():
+    """Array arguments are recorded as lists: spec.to_json() raised on an ndarray, and the remade env matches."""
+    from bh_dyn_env.wrappers import ActionNoise
+
+    env = ActionNoise(gym.make("bh-dyn-v0"), sigma=np.full(14, 0.1))
+    env = FrictionScale(ObservationNoise(env, sigma=np.full(455, 0.01)), scale=np.array([0.5, 0.6]))
+    remade = gym.make(gym.envs.registration.EnvSpec.from_json(env.spec.to_json()))
+    np.testing.assert_array_equal(remade.reset(seed=0)[0], env.reset(seed=0)[0])
+    action = np.full(14, 0.2, dtype=np.float32)
+    np.testing.assert_array_equal(remade.step(action)[0], env.step(action)[0])
+
+
+def test_efficiency_reward_weighs_the_scaled_robot():
+    """Under MassScale the efficiency term's M g is the scaled robot's, as the evaluation's cost of transport is."""
+    env = MassScale(gym.make("bh-dyn-v0"), scale=1.5)
+    nominal = env.unwrapped._efficiency.robot_weight
+    env.reset(seed=0)
+    base = env.unwrapped
+    live = base.model.body_subtreemass[base._root] * np.linalg.norm(base.model.opt.gravity)
+    assert base._efficiency.robot_weight == pytest.approx(live) == pytest.approx(1.5 * nominal)
+
+
 def test_different_model_scales_compose():
     """Friction and mass scaling write different fields, so they stack."""
     env = FrictionScale(MassScale(gym.make("bh-dyn-v0"), scale=1.2), scale=0.5)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import pickle
 
 import gymnasium as gym
 import mo_gymnasium as mo_gym
@@ -282,6 +284,18 @@ def test_gymnasium_humanoid_reference_is_reachable(humanoid_v5):
         joint = model.joint(name)
         q = reference.qpos[:, joint.qposadr[0]]
         assert joint.range[0] <= q.min() and q.max() <= joint.range[1], name
+
+
+@pytest.mark.parametrize("clone", [copy.deepcopy, lambda env: pickle.loads(pickle.dumps(env))])
+def test_copied_tracking_wrapper_measures_its_own_simulation(humanoid_v5, clone):
+    """A pickled or deep-copied wrapper tracks its new env's state: its views were frozen copies before."""
+    copied = clone(humanoid_v5)
+    assert copied.unwrapped.data is not humanoid_v5.unwrapped.data
+    np.testing.assert_array_equal(
+        [info["tracking_error"] for _, info in tracked_rollout(copied, 5)],
+        [info["tracking_error"] for _, info in tracked_rollout(humanoid_v5, 5)],
+    )
+    np.testing.assert_array_equal(copied._tracker.measure()[:3], copied.unwrapped.data.subtree_com[1])
 
 
 def test_tracking_wrapper_arguments_are_validated():

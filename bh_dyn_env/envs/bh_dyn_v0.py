@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Literal
 
@@ -114,8 +115,8 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
       ablation.
     - *efficiency* with `efficiency_form="bounded"` (default):
       $R_e = K_e \frac{M g d}{M g d + E + \epsilon} = \frac{K_e}{1 + \mathrm{CoT}}$, where
-      $d$ is the horizontal CoM displacement over the step, $M g$ the robot's weight,
-      $E = \Delta t \sum_i |\tau_i \dot q_i|$ the mechanical energy spent by the 14 actuators,
+      $d$ is the horizontal CoM displacement over the step, $M g$ the robot's weight (the
+      model's at reset, so a `MassScale` counts), $E = \Delta t \sum_i |\tau_i \dot q_i|$ the mechanical energy spent by the 14 actuators,
       and $\epsilon$ = `efficiency_epsilon` (1e-3 J). It lies in $[0, K_e)$, is finite for every
       action, zero included, and rises as the step's cost of transport falls.
       $K_e$ = `efficiency_reward_weight` (default 5). The paper writes
@@ -318,9 +319,8 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
             joint_tracking_weight,
             ctrl_cost_weight,
         )
-        robot_weight = float(model.body_subtreemass[self._root] * np.linalg.norm(model.opt.gravity))
         self._efficiency = EfficiencyReward(
-            efficiency_form, efficiency_reward_weight, self._dt, robot_weight, efficiency_epsilon
+            efficiency_form, efficiency_reward_weight, self._dt, self._robot_weight(), efficiency_epsilon
         )
         self._action_shape = self.action_space.shape
         self._ctrl_low = self.action_space.low.astype(np.float64)
@@ -453,7 +453,14 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         x, y = self._qpos[:2].tolist()
         return {"x_position": x, "y_position": y, "com": measured[0:3], **self._tracker.targets(self._step_index)}
 
+    def _robot_weight(self) -> float:
+        """``M g`` of the model as it is now (N)."""
+        return float(self.model.body_subtreemass[self._root] * np.linalg.norm(self.model.opt.gravity))
+
     def reset_model(self) -> np.ndarray:
+        # M g from the model at each reset, so a MassScale (or any change to the model) counts.
+        if self._robot_weight() != self._efficiency.robot_weight:
+            self._efficiency = dataclasses.replace(self._efficiency, robot_weight=self._robot_weight())
         noise_low = -self._reset_noise_scale
         noise_high = self._reset_noise_scale
         qpos = self.init_qpos + self.np_random.uniform(low=noise_low, high=noise_high, size=self.model.nq)

@@ -25,8 +25,8 @@ class MOHumanoidLIPMEnv(HumanoidLIPMEnv, EzPickle):
     - 2: energy efficiency, `reward_efficiency`
 
     A third of the survive reward and control cost, $(R_h + R_c) / 3$, is added to each
-    objective, so `humanoid-lipm-v0`'s scalar reward is exactly the linear scalarization with
-    unit weights:
+    objective, so `humanoid-lipm-v0`'s scalar reward is the linear scalarization with unit
+    weights, up to the float32 rounding of the vector reward:
 
     ```python
     import mo_gymnasium as mo_gym

@@ -75,15 +75,10 @@ class ReferenceTracker:
         home: np.ndarray | None = None,
     ):
         self.reference: ReferenceTrajectory = generate_reference(model, spec, gait, dt, home=home)
-        root = name_id(model, mujoco.mjtObj.mjOBJ_BODY, spec.root_body)
-        feet = [FootFrame(model, name) for name in spec.feet]  # the IK's frames, so its targets apply
+        self._root = name_id(model, mujoco.mjtObj.mjOBJ_BODY, spec.root_body)
+        self._feet = [FootFrame(model, name) for name in spec.feet]  # the IK's frames, so its targets apply
         self.joint_qpos = model.jnt_qposadr[name_ids(model, mujoco.mjtObj.mjOBJ_JOINT, joints)]
-        # Live views (MjData's buffers never move) whose concatenation is a measurement.
-        self._views = (
-            data.subtree_com[root],
-            *(frame.pose(data)[0] for frame in feet),
-            *(data.qpos[run] for run in _runs(self.joint_qpos)),
-        )
+        self.bind(data)
         n_joints = len(joints)
         # Sums squared errors into (CoM, feet, joints) in one product.
         self._groups = np.zeros((9 + n_joints, 3))
@@ -99,6 +94,15 @@ class ReferenceTracker:
         self.phase = self.reference.phase(np.arange(n))
         self._rows = np.hstack([self.com, self.feet_targets.reshape(n, -1), self.joint_targets])
         self.length = n
+
+    def bind(self, data: mujoco.MjData) -> None:
+        """Measure ``data`` from now on: a copy of the simulation (as unpickling makes) needs its own views."""
+        # Live views (MjData's buffers never move) whose concatenation is a measurement.
+        self._views = (
+            data.subtree_com[self._root],
+            *(frame.pose(data)[0] for frame in self._feet),
+            *(data.qpos[run] for run in _runs(self.joint_qpos)),
+        )
 
     def ensure(self, k: int) -> None:
         """Make sample ``k`` available, extending the tables periodically when needed."""
