@@ -11,6 +11,7 @@ exact, and clipping to the action space pulls it below 1 as sigma grows.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -33,6 +34,13 @@ class Args:
     """Noisy steps (draws) per environment and sigma."""
     seed: int = 0
     """Seed of the first reset."""
+
+    def __post_init__(self) -> None:
+        # A ratio to sigma needs sigma > 0, and a standard deviation two draws or more.
+        if not all(math.isfinite(s) and s > 0 for s in self.sigmas):
+            raise ValueError(f"sigmas must be positive numbers, got {self.sigmas}")
+        if self.steps < 2:
+            raise ValueError(f"steps must be at least 2, got {self.steps}")
 
 
 def applied_controls(env_id: str, sigma: float, steps: int, seed: int) -> tuple[np.ndarray, np.ndarray]:

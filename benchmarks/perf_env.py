@@ -66,7 +66,7 @@ class Args:
     """Measurements to run: env against its floor, cold starts, vector envs, SAC training; 'profile'
     adds cProfile's table of one workload through the unwrapped bh-dyn-v0."""
     quick: bool = False
-    """Tiny sizes: checks that the script runs and prints every figure."""
+    """Tiny sizes, which replace the size options given with it: checks that the script runs and prints every figure."""
     json_out: Path | None = None
     """Also write the figures to this JSON file."""
 

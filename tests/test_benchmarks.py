@@ -290,6 +290,18 @@ def test_resume_refuses_another_scripts_experiment(smoke_root):
     assert (exp2_folder / "metrics.json").read_bytes() == before
 
 
+@pytest.mark.parametrize(("text", "message"), [("{nope", "is not valid JSON"), ('{"args": {}}', "no script, stamp")])
+def test_resume_names_a_broken_configuration(tmp_path, capsys, text, message):
+    """A config.json that is not JSON, or not an experiment's, is named with its path (a KeyError traceback before)."""
+    module = load_script("exp4_sac_vs_capql")
+    from harness.cli import main
+
+    (tmp_path / "config.json").write_text(text)
+    assert main(module.Args, module.PRESETS, module.build, ["--resume", str(tmp_path)]) == 2
+    error = capsys.readouterr().err
+    assert str(tmp_path / "config.json") in error and message in error
+
+
 def test_resume_with_more_chunks_is_remembered(smoke_root, tmp_path):
     """Chunks added on --resume are saved: a later plain --resume reports the extended runs, not the first budget."""
     _, original = smoke("exp1_td3_action_noise", smoke_root)

@@ -410,6 +410,13 @@ def test_constructor_argument_errors(env_id):
         ("terminate_when_unhealthy", "no"),
         ("include_cinert_in_observation", None),
         ("exclude_current_positions_from_observation", 0),
+        # Render settings: MuJoCo rendered the free camera for an unknown name, and exited the
+        # process at the first frame for a camera id out of range.
+        ("camera_name", "bogus"),
+        ("camera_id", 99),
+        ("camera_id", True),
+        ("width", -1),
+        ("height", 2.5),
     ]
     for name, value in cases:
         with pytest.raises(ValueError, match=name):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import gymnasium as gym
 
-from harness.config import Args, ExperimentArgs, FrontConfig, parse, save_chunks, saved_config_path, to_dict
+from harness.config import Args, ExperimentArgs, FrontConfig, parse, read_saved, save_chunks, saved_config_path, to_dict
 from harness.envs import make_env
 from harness.grid import run_grid
 from harness.pareto import check_cost, resolve_front
@@ -55,7 +55,7 @@ def main(args_type: type[Args], presets: Mapping[str, Args], build: Build, argv:
 def _experiment_folder(args: ExperimentArgs) -> tuple[Path, int]:
     """The folder and stamp: the saved ones when resuming, else ``env__experiment__time``, unused."""
     if args.resume is not None:
-        return args.resume, int(json.loads(saved_config_path(args.resume).read_text())["stamp"])
+        return args.resume, int(read_saved(args.resume)["stamp"])
     stamp = int(time.time())
     while (args.output_dir / f"{args.env_id}__{args.exp_name}__{stamp}").exists():
         stamp += 1

@@ -362,12 +362,24 @@ def saved_config_path(directory: Path) -> Path:
     return Path(directory) / "config.json"
 
 
-def load_saved(args_type: type[Args], directory: Path, script: str | None = None) -> Args:
-    """The configuration an experiment folder was started with (by ``script``, when given)."""
+def read_saved(directory: Path) -> dict[str, Any]:
+    """An experiment folder's ``config.json``, or a ValueError naming the file and what is wrong with it."""
     path = saved_config_path(directory)
     if not path.is_file():
         raise ValueError(f"--resume {directory}: no experiment there ({path.name} is missing)")
-    saved = json.loads(path.read_text())
+    try:
+        saved = json.loads(path.read_text())
+    except json.JSONDecodeError as error:
+        raise ValueError(f"--resume {directory}: {path} is not valid JSON ({error})") from None
+    missing = [key for key in ("script", "stamp", "args") if not isinstance(saved, dict) or key not in saved]
+    if missing:
+        raise ValueError(f"--resume {directory}: {path} is not an experiment's configuration (no {', '.join(missing)})")
+    return saved
+
+
+def load_saved(args_type: type[Args], directory: Path, script: str | None = None) -> Args:
+    """The configuration an experiment folder was started with (by ``script``, when given)."""
+    saved = read_saved(directory)
     if script is not None and saved["script"] != script:
         raise ValueError(f"--resume {directory}: an experiment of {saved['script']}, not of {script}")
     return from_dict(args_type, saved["args"])
@@ -375,10 +387,9 @@ def load_saved(args_type: type[Args], directory: Path, script: str | None = None
 
 def save_chunks(directory: Path, chunks: int) -> None:
     """Record in the folder's configuration the chunk count a resume extended it to."""
-    path = saved_config_path(directory)
-    saved = json.loads(path.read_text())
+    saved = read_saved(directory)
     saved["args"]["budget"]["chunks"] = chunks
-    path.write_text(json.dumps(saved, indent=2))
+    saved_config_path(directory).write_text(json.dumps(saved, indent=2))
 
 
 def to_dict(args: ExperimentArgs) -> dict[str, Any]:

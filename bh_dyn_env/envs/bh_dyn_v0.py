@@ -297,6 +297,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
             default_camera_config=default_camera_config,
             **kwargs,
         )
+        _check_render_arguments(self.model, kwargs)
         self.metadata = {
             "render_modes": ["human", "rgb_array", "depth_array", "rgbd_tuple"],
             "render_fps": int(np.round(1.0 / self.dt)),
@@ -476,6 +477,25 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
 
     def _get_reset_info(self) -> dict:
         return self._get_info(self._measured)
+
+
+def _check_render_arguments(model: mujoco.MjModel, kwargs: dict) -> None:
+    """Refuse render settings that MuJoCo would take silently (an unknown camera name renders the
+    free camera) or die on at the first frame (a camera id out of range, a negative size)."""
+    for name in ("width", "height"):
+        value = kwargs.get(name)
+        if value is not None and not (isinstance(value, int | np.integer) and not is_flag(value) and value >= 1):
+            raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    camera_name = kwargs.get("camera_name")
+    if camera_name is not None and (
+        not isinstance(camera_name, str) or mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera_name) < 0
+    ):
+        raise ValueError(f"camera_name {camera_name!r} is not a camera of the model")
+    camera_id = kwargs.get("camera_id")
+    if camera_id is not None and not (
+        isinstance(camera_id, int | np.integer) and not is_flag(camera_id) and -1 <= camera_id < model.ncam
+    ):
+        raise ValueError(f"camera_id must be -1 (the free camera) or below {model.ncam}, got {camera_id!r}")
 
 
 def _check_arguments(arguments: dict) -> None:
