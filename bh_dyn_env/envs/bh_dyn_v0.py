@@ -460,8 +460,9 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
 
     def reset_model(self) -> np.ndarray:
         # M g from the model at each reset, so a MassScale (or any change to the model) counts.
-        if self._robot_weight() != self._efficiency.robot_weight:
-            self._efficiency = dataclasses.replace(self._efficiency, robot_weight=self._robot_weight())
+        weight = self._robot_weight()
+        if weight != self._efficiency.robot_weight:
+            self._efficiency = dataclasses.replace(self._efficiency, robot_weight=weight)
         noise_low = -self._reset_noise_scale
         noise_high = self._reset_noise_scale
         qpos = self.init_qpos + self.np_random.uniform(low=noise_low, high=noise_high, size=self.model.nq)
