@@ -45,7 +45,7 @@ class Args(ExperimentArgs):
         if "use_reference" in self.parsed_env_kwargs():
             raise ValueError("env_kwargs must not set use_reference: the arms set it")
         self.sac.check()
-        self.robustness.check(self.env_id)
+        self.robustness.check(self.env_id, self.parsed_env_kwargs())
 
 
 PRESETS = {

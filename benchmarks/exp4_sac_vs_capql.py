@@ -56,7 +56,7 @@ class Args(ExperimentArgs):
     def check(self) -> None:
         super().check()
         self.sac.check()
-        self.robustness.check(self.env_id)
+        self.robustness.check(self.env_id, self.parsed_env_kwargs())
         self.capql.check()
 
 

@@ -45,7 +45,8 @@ def checked_action(action: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
     if action.shape != shape:
         raise ValueError(f"action must have shape {shape}, got {action.shape}")
     # One dot product finds NaN or inf; the exact test runs only if it overflowed.
-    if not math.isfinite(action.dot(action)) and not np.isfinite(action).all():
+    flat = action if action.ndim == 1 else action.reshape(-1)
+    if not math.isfinite(flat.dot(flat)) and not np.isfinite(action).all():
         raise ValueError(f"action must be finite, got {action}")
     return action
 

@@ -22,19 +22,17 @@ import argparse
 import json
 import math
 import statistics
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 
 import bh_dyn_env  # noqa: F401  (registers the environments)
 from bh_dyn_env._checks import is_flag, mujoco_base
 from bh_dyn_env.perturbations import FrictionScale, MassScale, ObservationNoise, Push, RoughTerrain
-from bh_dyn_env.reference.tracking import name_id
 
 __all__ = [
     "Condition",
@@ -307,9 +305,8 @@ class RobustnessReport:
             ax.set_title(label)
         axes[0, 0].set_ylim(0, 1.05)  # a rate: all-zero bars would otherwise get an arbitrary axis
         seeds = f"{len(self.seeds)} seed{'s' if len(self.seeds) != 1 else ''}"
-        fig.suptitle(
-            f"{self.policy} on {self.env_id}: {seeds}, up to {self.max_steps} steps; mean over episodes, bars their std"
-        )
+        shown = "mean over episodes, bars their population std"
+        fig.suptitle(f"{self.policy} on {self.env_id}: {seeds}, up to {self.max_steps} steps; {shown}")
         path = Path(path)
         fig.savefig(path, dpi=100)
         plt.close(fig)
@@ -320,8 +317,7 @@ def _run_episode(env: gym.Env, policy: Policy, seed: int, max_steps: int) -> Epi
     base = env.unwrapped
     obs, info = env.reset(seed=seed)
     forward = np.asarray(base.biped_spec.forward, dtype=float)
-    root = name_id(base.model, mujoco.mjtObj.mjOBJ_BODY, base.biped_spec.root_body)
-    weight = float(base.model.body_subtreemass[root] * np.linalg.norm(base.model.opt.gravity))
+    weight = base.robot_weight
     n_joints = len(info["reference_joints"])
     start = np.array(info["com"])
     energy = com = feet = joints = 0.0
@@ -367,18 +363,19 @@ def evaluate(
             action, or a :class:`Baseline` built for each condition's environment.
         env_id: A registered environment of this package (its info carries the measurements).
         conditions: Perturbation conditions; ``default_conditions(env_id)`` by default.
-        seeds: One episode per seed and condition; the same distinct seeds for every condition.
+        seeds: One episode per seed and condition; the same distinct non-negative seeds, in
+            order, for every condition.
         max_steps: Episode length limit (steps); reaching it counts as survival. The default
             push conditions kick every 2 s: a limit under 2 s meets none, and they read as nominal.
         weights: Preference weights for a multi-objective agent (not for a :class:`Baseline`).
         env_kwargs: Keyword arguments for every environment (e.g. ``use_reference=False``);
             not ``max_episode_steps`` (``max_steps`` is the limit) nor
             ``terminate_when_unhealthy=False`` (survival is read from the termination), nor a
-            keyword that a condition sets (the rough ground's ``xml_file``).
+            keyword that a condition sets otherwise (the rough ground's ``xml_file``).
+        policy_name: Name in the report; the policy's class name by default.
 
     Raises:
         ValueError: Naming the argument, for any of the above.
-        policy_name: Name in the report; the policy's class name by default.
     """
     conditions = default_conditions(env_id) if conditions is None else tuple(conditions)
     seeds = _checked_seeds(seeds)
@@ -388,26 +385,12 @@ def evaluate(
     if weights is not None and isinstance(policy, Baseline):
         raise ValueError(f"weights were given, but the baseline {policy.name!r} takes none")
     env_kwargs = {} if env_kwargs is None else env_kwargs
-    _check_env_kwargs("env_kwargs", env_kwargs)
-    if not conditions or not all(isinstance(c, Condition) for c in conditions):
-        raise ValueError(f"conditions must be one or more Condition, got {conditions!r}")
-    for condition in conditions:
-        _check_env_kwargs(f"condition {condition.name!r}'s env_kwargs", condition.env_kwargs)
-        clashes = sorted(k for k in condition.env_kwargs if k in env_kwargs)
-        if clashes:  # the condition's value would silently replace the caller's
-            raise ValueError(
-                f"condition {condition.name!r} sets {', '.join(clashes)}, which env_kwargs sets too: "
-                "leave the condition out or the keyword"
-            )
-    names = [c.name for c in conditions]
-    if len(set(names)) != len(names):
-        raise ValueError(f"condition names must be unique, got {names}")
+    check_setup(conditions, env_kwargs)
     results = []
     for condition in conditions:
         kwargs = {**env_kwargs, **condition.env_kwargs}
         env = gym.make(env_id, max_episode_steps=max_steps, disable_env_checker=True, **kwargs)
-        if not hasattr(env.unwrapped, "biped_spec"):
-            raise ValueError(f"{env_id!r} is not an environment of bh_dyn_env: evaluate needs its info and biped_spec")
+        require_measurable(env, env_id)
         if condition.wrap is not None:
             env = condition.wrap(env)
         act = _make_policy(policy, env, weights)
@@ -419,11 +402,45 @@ def evaluate(
     return RobustnessReport(env_id, policy_name, max_steps, seeds, tuple(results))
 
 
-def _checked_seeds(seeds: Sequence[int]) -> tuple[int, ...]:
-    """``seeds`` as a tuple of distinct integers (NumPy's too; not bools, floats or a string)."""
-    given = tuple(seeds) if isinstance(seeds, Sequence | range | np.ndarray) and not isinstance(seeds, str) else None
-    if not given or not all(isinstance(s, int | np.integer) and not is_flag(s) for s in given):
-        raise ValueError(f"seeds must be a sequence of one or more integers, got {seeds!r}")
+def check_setup(conditions: Sequence[Condition], env_kwargs: Mapping[str, Any]) -> None:
+    """Refuse conditions and keywords that :func:`evaluate` would run wrongly, before any episode.
+
+    Raises:
+        ValueError: If there is no condition, two share a name, a keyword sets the episode
+            limit or turns termination off, or a condition's keyword would replace a different
+            value of ``env_kwargs`` (the rough ground's ``xml_file``).
+    """
+    _check_env_kwargs("env_kwargs", env_kwargs)
+    if not conditions or not all(isinstance(c, Condition) for c in conditions):
+        raise ValueError(f"conditions must be one or more Condition, got {conditions!r}")
+    for condition in conditions:
+        _check_env_kwargs(f"condition {condition.name!r}'s env_kwargs", condition.env_kwargs)
+        clashes = sorted(k for k, v in condition.env_kwargs.items() if k in env_kwargs and env_kwargs[k] != v)
+        if clashes:
+            raise ValueError(
+                f"condition {condition.name!r} sets {', '.join(clashes)}, which env_kwargs sets otherwise: "
+                "leave the condition out or the keyword"
+            )
+    names = [c.name for c in conditions]
+    if len(set(names)) != len(names):
+        raise ValueError(f"condition names must be unique, got {names}")
+
+
+def require_measurable(env: gym.Env, env_id: str) -> None:
+    """Refuse an env whose info and biped spec the measurements cannot read (one not of this package)."""
+    if not hasattr(env.unwrapped, "biped_spec"):
+        raise ValueError(f"{env_id!r} is not an environment of bh_dyn_env: evaluate needs its info and biped_spec")
+
+
+def _checked_seeds(seeds: Iterable[int]) -> tuple[int, ...]:
+    """``seeds`` as a tuple of distinct non-negative integers (NumPy's too; not bools, floats or a string).
+
+    A set is refused: its order, and so the report's, would be arbitrary.
+    """
+    ordered = isinstance(seeds, Iterable) and not isinstance(seeds, str | bytes | set | frozenset | Mapping)
+    given = tuple(seeds) if ordered else None
+    if not given or not all(isinstance(s, int | np.integer) and not is_flag(s) and s >= 0 for s in given):
+        raise ValueError(f"seeds must be one or more non-negative integers, in order, got {seeds!r}")
     if len(set(given)) != len(given):
         raise ValueError(f"seeds must be distinct, got {seeds!r}")
     return tuple(int(s) for s in given)

@@ -278,7 +278,10 @@ class RoughTerrain(_SeededWrapper):
         if not (is_finite_number(height) and 0 <= height <= elevation):
             raise ValueError(f"height must be in [0, {elevation}] (the height field's elevation), got {height!r}")
         # Bumps finer than the height field's samples cannot be drawn (and their grid would not fit in memory).
-        spacing = 2 * float(model.hfield_size[hfield, 0]) / (int(model.hfield_ncol[hfield]) - 1)
+        spacing = max(
+            2 * float(model.hfield_size[hfield, 0]) / (int(model.hfield_ncol[hfield]) - 1),  # along x
+            2 * float(model.hfield_size[hfield, 1]) / (int(model.hfield_nrow[hfield]) - 1),  # along y
+        )
         if not (is_finite_number(wavelength) and wavelength >= spacing):
             raise ValueError(
                 f"wavelength must be at least the height field's sample spacing ({spacing:.3g} m), got {wavelength!r}"

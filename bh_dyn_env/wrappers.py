@@ -98,6 +98,18 @@ class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return self.env.step(noisy.astype(self._dtype))
 
 
+def _as_spec(spec: BipedSpec | dict) -> BipedSpec:
+    """A BipedSpec, or one from a dict of its fields (what ``EnvSpec.from_json`` gives back)."""
+    if isinstance(spec, dict):
+        unknown = set(spec) - set(BipedSpec.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"spec has no field {', '.join(sorted(unknown))}")
+        return BipedSpec(**spec)
+    if not isinstance(spec, BipedSpec):
+        raise ValueError(f"spec must be a BipedSpec or a dict of its fields, got {spec!r}")
+    return spec
+
+
 def _pays_own_robustness(base: gym.Env) -> bool:
     """Whether ``base`` is one of the package's envs with its robustness term on."""
     return bool(getattr(base, "_use_reference", False)) and getattr(base, "_robustness_reward_weight", 0.0) != 0.0
@@ -143,7 +155,8 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         env: A single-objective MuJoCo environment (``env.unwrapped`` has ``model``, ``data``
             and ``dt``).
         spec: The biped's root body, right and left foot frames (sites or bodies), leg joints
-            (both moved by the IK and tracked) and walking direction.
+            (both moved by the IK and tracked) and walking direction; or a dict of those
+            fields, as a JSON env spec gives it back.
         gait: Gait parameters, or a dict of fields changing the defaults; every duration must
             be a whole multiple of the env's ``dt``. The paper's by default, which suit a
             0.01 s control period.
@@ -164,7 +177,7 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def __init__(
         self,
         env: gym.Env,
-        spec: BipedSpec,
+        spec: BipedSpec | dict,
         gait: GaitParameters | dict | None = None,
         home: ArrayLike | None = None,
         robustness_reward_weight: float = 20.0,
@@ -191,8 +204,7 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 f"{type(base).__name__} pays a robustness term of its own: make it with use_reference=False "
                 "(as the wrapper then restores it) or set its gait and weights instead"
             )
-        if not isinstance(spec, BipedSpec):
-            raise ValueError(f"spec must be a BipedSpec, got {spec!r}")
+        spec = _as_spec(spec)
         gait = as_gait(gait, GaitParameters())
         weights = {
             "robustness_reward_weight": robustness_reward_weight,

@@ -348,6 +348,7 @@ def test_report_without_an_arms_timing(smoke_root, tmp_path):
         (["--front.eu-weights", "1"], "front.eu_weights"),
         # Found after the whole training budget before: the robustness evaluation reads bh_dyn_env's info.
         (["--env-id", "Humanoid-v5", "--mo-env-id", "mo-humanoid-v5", "--front.ref-point", "0", "0"], "robustness"),
+        (["--env-kwargs", '{"xml_file": "scene.xml"}', "--robustness.conditions", "rough_0.03"], "sets xml_file"),
         (["--budget.chunks", "0"], "budget.chunks must be a positive integer"),
         (["--resume", "/nonexistent/experiment"], "no experiment there"),
         (["--robustness.conditions", "earthquake"], "robustness.conditions: earthquake not available"),

@@ -164,12 +164,17 @@ def test_wrapped_spec_with_array_arguments_round_trips_through_json():
 
 def test_efficiency_reward_weighs_the_scaled_robot():
     """Under MassScale the efficiency term's M g is the scaled robot's, as the evaluation's cost of transport is."""
+    nominal = gym.make("bh-dyn-v0").unwrapped
+    weight = 1.5 * nominal.model.body_subtreemass[nominal._root] * np.linalg.norm(nominal.model.opt.gravity)
+    assert nominal.robot_weight == pytest.approx(weight / 1.5)
     env = MassScale(gym.make("bh-dyn-v0"), scale=1.5)
-    nominal = env.unwrapped._efficiency.robot_weight
     env.reset(seed=0)
-    base = env.unwrapped
-    live = base.model.body_subtreemass[base._root] * np.linalg.norm(base.model.opt.gravity)
-    assert base._efficiency.robot_weight == pytest.approx(live) == pytest.approx(1.5 * nominal)
+    for _ in range(20):
+        *_, info = env.step(np.full(14, 0.3, dtype=np.float32))
+    dt = env.unwrapped.dt
+    transport = weight * np.hypot(info["x_velocity"], info["y_velocity"]) * dt
+    expected = 5.0 * transport / (transport + info["mechanical_energy"] + 1e-3)  # the card's bounded form
+    assert info["reward_efficiency"] == pytest.approx(expected, rel=1e-9)
 
 
 def test_different_model_scales_compose():
@@ -322,10 +327,12 @@ def test_evaluate_argument_errors():
 @pytest.mark.parametrize(
     "arguments, message",
     [
-        ({"seeds": (0.7, 1.9)}, "seeds must be a sequence of one or more integers"),  # were truncated to (0, 1)
-        ({"seeds": "01"}, "seeds must be a sequence"),
-        ({"seeds": (True,)}, "seeds must be a sequence"),
-        ({"seeds": 5}, "seeds must be a sequence"),
+        ({"seeds": (0.7, 1.9)}, "seeds must be one or more non-negative integers"),  # were truncated to (0, 1)
+        ({"seeds": "01"}, "seeds must be one or more"),
+        ({"seeds": (True,)}, "seeds must be one or more"),
+        ({"seeds": 5}, "seeds must be one or more"),
+        ({"seeds": (-1,)}, "seeds must be one or more"),  # failed inside SeedSequence
+        ({"seeds": {0, 1}}, "in order"),
         ({"seeds": (0, 0)}, "seeds must be distinct"),  # counted one episode twice
         ({"max_steps": True}, "max_steps"),
         ({"max_steps": "3"}, "max_steps"),
@@ -339,6 +346,14 @@ def test_evaluate_refuses_what_it_would_silently_change(arguments, message):
     """Arguments evaluate() used to truncate, count twice, ignore or override are named instead."""
     with pytest.raises(ValueError, match=message):
         evaluate(BASELINES["zero"], **{"max_steps": 5, **arguments})
+
+
+def test_evaluate_takes_a_condition_keyword_of_the_same_value():
+    """Only a different value clashes: the rough scene given for every condition is the rough condition's own."""
+    rough = [c for c in default_conditions() if c.name.startswith("rough")]
+    report = evaluate(BASELINES["zero"], conditions=rough, seeds=iter([0]), max_steps=3,
+                      env_kwargs={"xml_file": "scene_rough.xml"})  # fmt: skip
+    assert [c.name for c in report.conditions] == ["rough_0.03"] and report.seeds == (0,)
 
 
 def test_evaluation_command_checks_the_output_folder_first(tmp_path, capsys):

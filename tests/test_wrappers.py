@@ -199,6 +199,16 @@ def test_wrong_action_is_named():
         env.step(["0.5"] * env.action_space.shape[0])
 
 
+def test_matrix_actions_pass_the_finiteness_check():
+    """A 2-D Box action is checked as a whole: its own dot product failed on any shape but a vector."""
+    env = ActionNoise(RecordingEnv(low=np.full((2, 3), -1.0), high=np.full((2, 3), 1.0)), sigma=0.0)
+    env.reset(seed=0)
+    env.step(np.full((2, 3), 0.5, dtype=np.float32))
+    np.testing.assert_array_equal(env.unwrapped.received[-1], np.full((2, 3), 0.5))
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.full((2, 3), np.nan, dtype=np.float32))
+
+
 @pytest.mark.parametrize("env_id", ["bh-dyn-v0", "Humanoid-v5"])
 @pytest.mark.parametrize("bad", [np.inf, np.nan])
 def test_non_finite_action_is_refused_not_clipped(env_id, bad):
@@ -296,6 +306,17 @@ def test_copied_tracking_wrapper_measures_its_own_simulation(humanoid_v5, clone)
         [info["tracking_error"] for _, info in tracked_rollout(humanoid_v5, 5)],
     )
     np.testing.assert_array_equal(copied._tracker.measure()[:3], copied.unwrapped.data.subtree_com[1])
+
+
+def test_tracking_wrapper_spec_round_trips_through_json(humanoid_v5):
+    """The recorded spec and home come back from JSON as a dict and a list, and remake the same wrapper."""
+    remade = gym.make(gym.envs.registration.EnvSpec.from_json(humanoid_v5.spec.to_json()))
+    assert isinstance(remade, LIPMTrackingReward)
+    for (reward, info), (own_reward, own_info) in zip(
+        tracked_rollout(remade, 5), tracked_rollout(humanoid_v5, 5), strict=True
+    ):
+        assert reward == own_reward
+        np.testing.assert_array_equal(info["tracking_error"], own_info["tracking_error"])
 
 
 def test_tracking_wrapper_arguments_are_validated():

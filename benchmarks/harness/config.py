@@ -227,19 +227,27 @@ class RobustnessConfig:
     max_steps: int = 1000
     """Evaluation episodes end here; reaching it counts as survival."""
 
-    def check(self, env_id: str) -> None:
-        from bh_dyn_env.evaluation import default_conditions
+    def check(self, env_id: str, env_kwargs: Mapping[str, Any]) -> None:
+        """Refuse, before training, what the evaluation of the final policies would fail on."""
+        from bh_dyn_env.evaluation import OWN_ENV_KWARGS, check_setup, default_conditions, require_measurable
 
         _positive_int("robustness.episodes", self.episodes)
         _positive_int("robustness.max_steps", self.max_steps)
-        if self.enabled and not _is_package_env(env_id):  # found before training, not after it
-            raise ValueError(
-                f"robustness: {env_id!r} is not an environment of bh_dyn_env, whose info the evaluation "
-                "reads; pass --robustness.no-enabled"
-            )
         unknown = set(self.conditions) - {c.name for c in default_conditions(env_id)}
         if unknown:
             raise ValueError(f"robustness.conditions: {', '.join(sorted(unknown))} not available for {env_id}")
+        if not self.enabled:
+            return
+        from harness.robustness import chosen_conditions
+
+        kwargs = evaluated_env_kwargs(env_kwargs, OWN_ENV_KWARGS)
+        try:
+            check_setup(chosen_conditions(self.conditions, env_id), kwargs)
+            env = gym.make(env_id, disable_env_checker=True, **kwargs)
+            require_measurable(env, env_id)
+        except (ValueError, TypeError, gym.error.Error) as error:  # TypeError: a keyword the env does not take
+            raise ValueError(f"robustness: {error}; pass --robustness.no-enabled to train without it") from None
+        env.close()
 
     def evaluations(self) -> dict[str, Any]:
         """The final evaluations these options ask for (none when disabled)."""
@@ -250,17 +258,9 @@ class RobustnessConfig:
         return {"robustness": RobustnessEvaluation(self.conditions, self.episodes, self.max_steps)}
 
 
-def _is_package_env(env_id: str) -> bool:
-    """Whether ``env_id`` makes one of bh_dyn_env's bipeds (what the robustness evaluation needs)."""
-    import bh_dyn_env  # noqa: F401  (registers the package's environments)
-
-    try:
-        env = gym.make(env_id, disable_env_checker=True)
-    except gym.error.Error:
-        return False
-    found = hasattr(env.unwrapped, "biped_spec")
-    env.close()
-    return found
+def evaluated_env_kwargs(env_kwargs: Mapping[str, Any], own: Sequence[str]) -> dict[str, Any]:
+    """An arm's env keywords for its evaluation: its episode limit and termination shape training only."""
+    return {key: value for key, value in env_kwargs.items() if key not in own}
 
 
 @dataclass
@@ -470,13 +470,11 @@ def _coefficient(name: str, text: str, auto_prefix: bool) -> None:
     """An entropy coefficient (``auto_prefix``: non-negative, or 'auto_<positive initial value>') or target."""
     value = parse_coefficient(text)
     if isinstance(value, float):
-        if not math.isfinite(value) or (auto_prefix and value < 0):
-            kind = "a non-negative number" if auto_prefix else "a finite number"
-            raise ValueError(f"{name} must be {kind} or 'auto', got {text!r}")
+        if math.isfinite(value) and not (auto_prefix and value < 0):
+            return
+    elif value == "auto":
         return
-    if value == "auto":
-        return
-    if auto_prefix and value.startswith("auto_"):
+    elif auto_prefix and value.startswith("auto_"):
         try:
             initial = float(value[5:])
         except ValueError:

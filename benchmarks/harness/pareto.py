@@ -39,7 +39,10 @@ KNOWN_OBJECTIVES: dict[str, tuple[tuple[str, float], ...]] = {
 def resolve_front(config: FrontConfig, env_id: str, reward_dim: int) -> FrontSpec:
     """The evaluation settings for ``env_id``: weights, reference point and objective names."""
     known = KNOWN_OBJECTIVES.get(env_id)
-    for option, count in (("front.n_weights", config.n_weights), ("front.eu_weights", config.eu_weights)):
+    counts = {"front.eu_weights": config.eu_weights}
+    if not config.weights:  # explicit weights replace the spaced ones
+        counts["front.n_weights"] = config.n_weights
+    for option, count in counts.items():
         if count < reward_dim:  # pymoo's Riesz energy method fails with an AttributeError below that
             raise ValueError(f"{option} ({count}) must be at least the number of objectives ({reward_dim})")
     weights = config.parsed_weights(reward_dim) if config.weights else _spaced(reward_dim, config.n_weights)

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from harness.config import evaluated_env_kwargs
 from harness.run import read_json
 from harness.spec import Experiment, TrainedPolicy
 
@@ -42,26 +43,30 @@ class RobustnessEvaluation:
     max_steps: int
 
     def __call__(self, policy: TrainedPolicy) -> dict[str, float]:
-        from bh_dyn_env.evaluation import OWN_ENV_KWARGS, default_conditions, evaluate
+        from bh_dyn_env.evaluation import OWN_ENV_KWARGS, evaluate
 
         arm = policy.arm
-        available = default_conditions(arm.env_id)
-        chosen = [c for c in available if not self.conditions or c.name in self.conditions]
         report = evaluate(
             policy.model,
             env_id=arm.env_id,
-            conditions=chosen,
+            conditions=chosen_conditions(self.conditions, arm.env_id),
             seeds=range(self.episodes),
             max_steps=self.max_steps,
             weights=policy.weights,
-            # An arm's episode limit and termination shape its training only.
-            env_kwargs={key: value for key, value in arm.env_kwargs.items() if key not in OWN_ENV_KWARGS},
+            env_kwargs=evaluated_env_kwargs(arm.env_kwargs, OWN_ENV_KWARGS),
             policy_name=f"{arm.label}, seed {policy.seed}",
         )
         if policy.directory is not None:
             report.save_json(policy.directory / REPORT)
             report.plot(policy.directory / "robustness.png")
         return headline(report.to_dict()["conditions"])
+
+
+def chosen_conditions(names: Sequence[str], env_id: str) -> list:
+    """The conditions of ``bh_dyn_env.evaluation.default_conditions(env_id)`` named; all if none are."""
+    from bh_dyn_env.evaluation import default_conditions
+
+    return [c for c in default_conditions(env_id) if not names or c.name in names]
 
 
 def headline(conditions: Mapping[str, Mapping[str, Any]]) -> dict[str, float]:

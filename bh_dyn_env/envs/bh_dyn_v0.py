@@ -116,9 +116,10 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     - *efficiency* with `efficiency_form="bounded"` (default):
       $R_e = K_e \frac{M g d}{M g d + E + \epsilon} = \frac{K_e}{1 + \mathrm{CoT}}$, where
       $d$ is the horizontal CoM displacement over the step, $M g$ the robot's weight (the
-      model's at reset, so a `MassScale` counts), $E = \Delta t \sum_i |\tau_i \dot q_i|$ the mechanical energy spent by the 14 actuators,
-      and $\epsilon$ = `efficiency_epsilon` (1e-3 J). It lies in $[0, K_e)$, is finite for every
-      action, zero included, and rises as the step's cost of transport falls.
+      model's at reset, so a `MassScale` counts), $E = \Delta t \sum_i |\tau_i \dot q_i|$ the
+      mechanical energy spent by the 14 actuators, and $\epsilon$ = `efficiency_epsilon` (1e-3 J).
+      It lies in $[0, K_e)$, is finite for every action, zero included, and rises as the
+      step's cost of transport falls.
       $K_e$ = `efficiency_reward_weight` (default 5). The paper writes
       $R_e = K_e / ((\sum \tau \omega) / (d_x^2 + d_y^2))$, which is infinite at zero torque
       and changes sign with negative power; `efficiency_form="paper"` keeps that ratio, made
@@ -287,6 +288,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         self._include_cfrc_ext_in_observation = include_cfrc_ext_in_observation
         self._include_gait_phase_in_observation = include_gait_phase_in_observation
 
+        render_settings = {key: kwargs[key] for key in ("width", "height", "camera_id", "camera_name") if key in kwargs}
         if "camera_id" not in kwargs and "camera_name" not in kwargs:
             kwargs["camera_name"] = "track"  # Gymnasium's default free camera would not follow
         MujocoEnv.__init__(
@@ -297,7 +299,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
             default_camera_config=default_camera_config,
             **kwargs,
         )
-        _check_render_arguments(self.model, kwargs)
+        _check_render_arguments(self.model, render_settings)  # the user's; a model without "track" renders free
         self.metadata = {
             "render_modes": ["human", "rgb_array", "depth_array", "rgbd_tuple"],
             "render_fps": int(np.round(1.0 / self.dt)),
@@ -321,7 +323,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
             ctrl_cost_weight,
         )
         self._efficiency = EfficiencyReward(
-            efficiency_form, efficiency_reward_weight, self._dt, self._robot_weight(), efficiency_epsilon
+            efficiency_form, efficiency_reward_weight, self._dt, self.robot_weight, efficiency_epsilon
         )
         self._action_shape = self.action_space.shape
         self._ctrl_low = self.action_space.low.astype(np.float64)
@@ -454,13 +456,14 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         x, y = self._qpos[:2].tolist()
         return {"x_position": x, "y_position": y, "com": measured[0:3], **self._tracker.targets(self._step_index)}
 
-    def _robot_weight(self) -> float:
-        """``M g`` of the model as it is now (N)."""
+    @property
+    def robot_weight(self) -> float:
+        """``M g`` of the model as it is now (N): the efficiency term's, from the model at reset."""
         return float(self.model.body_subtreemass[self._root] * np.linalg.norm(self.model.opt.gravity))
 
     def reset_model(self) -> np.ndarray:
         # M g from the model at each reset, so a MassScale (or any change to the model) counts.
-        weight = self._robot_weight()
+        weight = self.robot_weight
         if weight != self._efficiency.robot_weight:
             self._efficiency = dataclasses.replace(self._efficiency, robot_weight=weight)
         noise_low = -self._reset_noise_scale

@@ -95,9 +95,9 @@ class HumanoidLIPMEnv(BHDynEnv):
       `com_tracking_weight` (0.02), $w_f$ = `feet_tracking_weight` (0.02), $w_j$ =
       `joint_tracking_weight` (0.1). Zero with `use_reference=False`.
     - *efficiency* $R_e = K_e \frac{M g d}{M g d + E + \epsilon}$ with `efficiency_form="bounded"`
-      (default), $M$ = 42.1 kg, $E$ the energy the 17 motors spend over the step, $d$ the
-      horizontal CoM displacement; `efficiency_form="paper"` keeps the paper's ratio, made
-      finite. $K_e$ = `efficiency_reward_weight` (default 5), $\epsilon$ = `efficiency_epsilon`.
+      (default), $M$ the model's mass at reset (42.1 kg unless a `MassScale` changes it), $E$
+      the energy the 17 motors spend over the step, $d$ the horizontal CoM displacement;
+      `efficiency_form="paper"` keeps the paper's ratio, made finite. $K_e$ = `efficiency_reward_weight` (default 5), $\epsilon$ = `efficiency_epsilon`.
     - *ctrl* $R_c = -w_{ctrl} \lVert a \rVert^2$ of the clipped action; $w_{ctrl}$ =
       `ctrl_cost_weight` (default 0.1, as in `Humanoid-v5`).
 

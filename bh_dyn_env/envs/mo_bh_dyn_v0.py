@@ -26,7 +26,7 @@ class MOBHDynEnv(BHDynEnv, EzPickle):
     The survive reward and the control cost belong to no single objective; a third of their
     sum, $(R_h + R_c) / 3$, is added to each objective, so every objective pays for a fall.
     `bh-dyn-v0`'s scalar reward is therefore the linear scalarization with unit weights, up to
-    the float32 rounding of the vector reward (about 1e-6):
+    the float32 rounding of the vector reward:
 
     ```python
     import mo_gymnasium as mo_gym
