@@ -6,7 +6,7 @@ the simulator through ``bh_dyn_env.wrappers.ActionNoise`` (actuator noise, sigma
 action's half-range), which is what the paper's text describes. All three log the paper's four
 panels and every reward term per episode.
 
-    python benchmarks/exp1_td3_action_noise.py                  # the paper's settings (40 x 50k steps)
+    python benchmarks/exp1_td3_action_noise.py                  # the paper preset (40 x 50k steps)
     python benchmarks/exp1_td3_action_noise.py --preset short   # about 30 minutes on 2 CPU cores
     python benchmarks/exp1_td3_action_noise.py --preset smoke   # the test suite's: under 2 minutes
     python benchmarks/exp1_td3_action_noise.py --help           # every option, with the preset's value

@@ -6,7 +6,7 @@ leaves the rest of the reward as it is. Both arms log the paper's four panels an
 term per episode; the tracking errors are logged in both arms, so the ablation shows how far the
 gait learned without the reference strays from it.
 
-    python benchmarks/exp2_sac_reference.py                  # the paper's settings (40 x 50k steps)
+    python benchmarks/exp2_sac_reference.py                  # the paper preset (40 x 50k steps)
     python benchmarks/exp2_sac_reference.py --preset short   # about 30 minutes on 2 CPU cores
     python benchmarks/exp2_sac_reference.py --preset smoke   # the test suite's: under 2 minutes
     python benchmarks/exp2_sac_reference.py --help           # every option, with the preset's value

@@ -1,13 +1,14 @@
 """Exp. 3 of the paper: SB3 SAC on Humanoid-v4 against morl-baselines CAPQL on mo-humanoid-v4.
 
-As the paper, SAC learns Gymnasium's Humanoid-v4 and CAPQL learns MO-Gymnasium's
-mo-humanoid-v4 (vector reward [forward, control], the healthy reward added to both); the
+As the paper's Table I and Fig. 8, SAC learns Gymnasium's Humanoid-v4 and CAPQL learns
+MO-Gymnasium's mo-humanoid-v4 (vector reward [forward, control], the healthy reward added to
+both); the paper's Sec. V-D names bh-dyn-v0 and mo-bh-dyn-v0 instead, which are Exp. 4. The
 package's humanoid variants are selected with ``--env-id`` and ``--mo-env-id``. Both arms log
 the paper's four panels (the CAPQL episodic reward is what Humanoid-v4 pays for its steps, the
 sum of the ``reward_*`` terms in info, so the two share a scale) and are evaluated on the vector
 objectives: CAPQL over a set of weights, SAC as one point on the same axes.
 
-    python benchmarks/exp3_sac_vs_capql_humanoid.py                  # the paper's settings (40 x 50k steps)
+    python benchmarks/exp3_sac_vs_capql_humanoid.py                  # the paper preset (40 x 50k steps)
     python benchmarks/exp3_sac_vs_capql_humanoid.py --preset short   # about 30 minutes on 2 CPU cores
     python benchmarks/exp3_sac_vs_capql_humanoid.py --preset smoke   # the test suite's: under 2 minutes
     python benchmarks/exp3_sac_vs_capql_humanoid.py --help           # every option, with the preset's value

@@ -8,7 +8,7 @@ panels (the CAPQL episodic reward is the scalar reward of its steps, so the two 
 and both are evaluated on the vector objectives: CAPQL over a set of weights (a Pareto front),
 SAC as one point on the same axes.
 
-    python benchmarks/exp4_sac_vs_capql.py                   # the paper's settings (40 x 50k steps)
+    python benchmarks/exp4_sac_vs_capql.py                   # the paper preset (40 x 50k steps)
     python benchmarks/exp4_sac_vs_capql.py --preset short    # about 30 minutes on 2 CPU cores
     python benchmarks/exp4_sac_vs_capql.py --preset smoke    # the test suite's: under 2 minutes
     python benchmarks/exp4_sac_vs_capql.py --resume runs/bh-dyn-v0__exp4_sac_vs_capql__<stamp>

@@ -380,7 +380,7 @@ def test_resume_refuses_a_changed_configuration(smoke_root, capsys):
 
 
 def test_paper_presets_are_the_papers_settings():
-    """The paper preset: SB3's SAC defaults but learning_starts, the paper's TD3 and CAPQL, 40 x 50k steps."""
+    """The paper preset: SB3's SAC defaults but learning_starts, the preset's TD3 and CAPQL, 40 x 50k steps."""
     from morl_baselines.multi_policy.capql.capql import CAPQL
     from stable_baselines3 import SAC, TD3
 

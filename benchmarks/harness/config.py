@@ -42,7 +42,7 @@ class Budget:
     """Training budget: every run takes chunks x chunk_steps environment steps."""
 
     chunks: int = 40
-    """Training chunks (the paper's learn() calls); each ends with a checkpoint."""
+    """Training chunks, one learn() or train() call each; each ends with a checkpoint."""
     chunk_steps: int = 50_000
     """Environment steps per chunk. The step counter runs on across chunks."""
     eval_every: int = 1
@@ -56,14 +56,14 @@ class Budget:
 
 @dataclass
 class SACConfig:
-    """Stable-Baselines3 SAC: SB3's defaults, with the paper's learning_starts."""
+    """Stable-Baselines3 SAC: SB3's defaults, with the paper's code's learning_starts."""
 
     learning_rate: float = 3e-4
     """Adam learning rate (actor, critics, entropy coefficient)."""
     buffer_size: int = 1_000_000
     """Replay buffer capacity; capped at the run's total steps, where it never fills anyway."""
     learning_starts: int = 10_000
-    """Uniform random steps before the first update (the paper: 10000; SB3's default: 100)."""
+    """Uniform random steps before the first update (the paper's code: 10000; SB3's default: 100)."""
     batch_size: int = 256
     """Minibatch size."""
     tau: float = 0.005
@@ -92,16 +92,16 @@ class SACConfig:
 
 @dataclass
 class TD3Config:
-    """Stable-Baselines3 TD3 with the paper's learning rate, batch, network and learning_starts."""
+    """Stable-Baselines3 TD3 with rl-zoo3's tuned MuJoCo learning rate, batch, network and learning_starts."""
 
     learning_rate: float = 1e-3
-    """Adam learning rate of actor and critics (the paper: 1e-3)."""
+    """Adam learning rate of actor and critics (the paper preset, as rl-zoo3's MuJoCo TD3: 1e-3)."""
     buffer_size: int = 1_000_000
     """Replay buffer capacity; capped at the run's total steps, where it never fills anyway."""
     learning_starts: int = 10_000
-    """Uniform random steps before the first update (the paper: 10000)."""
+    """Uniform random steps before the first update (the paper preset: 10000)."""
     batch_size: int = 256
-    """Minibatch size (the paper: 256)."""
+    """Minibatch size (the paper preset: 256)."""
     tau: float = 0.005
     """Polyak coefficient of the targets."""
     gamma: float = 0.99
@@ -117,7 +117,7 @@ class TD3Config:
     target_noise_clip: float = 0.5
     """Clip of the target policy smoothing noise."""
     net_arch: tuple[int, ...] = (400, 300)
-    """Hidden layer sizes of actor and critics (the paper: [400, 300])."""
+    """Hidden layer sizes of actor and critics (the paper preset: [400, 300])."""
 
     def check(self) -> None:
         _off_policy_checks("td3", self)
@@ -128,12 +128,12 @@ class TD3Config:
 
 @dataclass
 class CAPQLConfig:
-    """morl-baselines CAPQL with the paper's gamma, learning_starts, batch size and alpha."""
+    """morl-baselines CAPQL with the paper preset's gamma, learning_starts, batch size and alpha."""
 
     learning_rate: float = 3e-4
     """Adam learning rate of policy and Q-networks."""
     gamma: float = 0.99
-    """Discount factor (the paper: 0.99)."""
+    """Discount factor (the paper preset: 0.99)."""
     tau: float = 0.005
     """Polyak coefficient of the target Q-networks."""
     buffer_size: int = 1_000_000
@@ -141,13 +141,13 @@ class CAPQLConfig:
     net_arch: tuple[int, ...] = (256, 256)
     """Hidden layer sizes of policy and Q-networks."""
     batch_size: int = 256
-    """Minibatch size (the paper: 256)."""
+    """Minibatch size (the paper preset: 256)."""
     num_q_nets: int = 2
     """Q-networks (the minimum of them is the target)."""
     alpha: float = 0.005
-    """Entropy regularisation coefficient (the paper: 0.005)."""
+    """Entropy regularisation coefficient (the paper preset: 0.005)."""
     learning_starts: int = 1000
-    """Uniform random steps before the first update (the paper: 1000); at least batch_size."""
+    """Uniform random steps before the first update (the paper preset: 1000); at least batch_size."""
     gradient_updates: int = 1
     """Gradient updates per environment step."""
 
@@ -269,7 +269,8 @@ class ExperimentArgs:
 
     preset: Preset = "paper"
     """Defaults to start from: smoke (the test suite's, under 2 minutes), short (about 30 minutes
-    on 2 CPU cores), paper (the paper's settings: 40 x 50k steps)."""
+    on 2 CPU cores), paper (the paper's setup as far as it is known, 40 x 50k steps; see
+    benchmarks/README.md for where each value comes from)."""
     exp_name: str = "experiment"
     """Name of the experiment, in folder and run names."""
     env_id: str = "bh-dyn-v0"

@@ -1,4 +1,4 @@
-# The paper's TD3 (Ma et al., Exp. 1) in rl-zoo3's format: learning rate 1e-3, batch 256, a
+# The paper preset's TD3 (Ma et al., Exp. 1) in rl-zoo3's format: learning rate 1e-3, batch 256, a
 # [400, 300] network, 10,000 uniform random steps first, and exploration noise as the paper's
 # code adds it (SB3's NormalActionNoise, sigma 0.1); 40 x 50,000 steps. Exp. 1's "no noise" arm
 # is `--hyperparams noise_std:0.0` (rl-zoo3 passes noise_type:None on to TD3, which refuses it):
