@@ -35,6 +35,7 @@ from bh_dyn_env._checks import is_flag, mujoco_base
 from bh_dyn_env.perturbations import FrictionScale, MassScale, ObservationNoise, Push, RoughTerrain
 
 __all__ = [
+    "BASELINES",
     "Condition",
     "ConditionResult",
     "Baseline",
@@ -42,9 +43,11 @@ __all__ = [
     "OWN_ENV_KWARGS",
     "RobustnessReport",
     "as_policy",
+    "check_setup",
     "default_conditions",
     "evaluate",
     "hold_policy",
+    "require_measurable",
 ]
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -173,6 +176,7 @@ class Baseline:
     make: Callable[[gym.Env], Policy]
 
 
+# The reference policies the CLI's --policy names: zero torques, uniform random actions, a PD hold of home.
 BASELINES = {
     "zero": Baseline("zero torque", zero_policy),
     "random": Baseline("uniform random", random_policy),
@@ -485,7 +489,11 @@ def _json_object(text: str) -> dict[str, Any]:
 
 def main(argv: Sequence[str] | None = None) -> RobustnessReport:
     names = [c.name for c in default_conditions("bh-dyn-v0")]
-    parser = argparse.ArgumentParser(prog="python -m bh_dyn_env.evaluation", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m bh_dyn_env.evaluation",
+        description=__doc__.splitlines()[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
     parser.add_argument("--policy", default="zero", help="zero, random, hold, or the path of a saved SB3 model")
     parser.add_argument("--algo", default="sac", help="SB3 algorithm of a saved model (sac, td3, ...)")
     parser.add_argument("--env", default="bh-dyn-v0", help="environment id")
@@ -502,7 +510,9 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
         default=1000,
         help="episode length limit (steps); the push conditions kick every 2 s, so below 2 s of steps none comes",
     )
-    parser.add_argument("--conditions", nargs="+", choices=names, help="conditions to run (default: all for --env)")
+    parser.add_argument(
+        "--conditions", nargs="+", choices=names, help="conditions to run; all of those for --env if not given"
+    )
     parser.add_argument("--out", type=Path, default=Path("robustness"), help="output folder")
     args = parser.parse_args(argv)
     for option, value in (("--seeds", args.seeds), ("--max-steps", args.max_steps)):
