@@ -190,6 +190,53 @@ def test_smoke_fronts_share_axes(name, smoke_root):
                         assert sum(float(p[f"weight_{i}"]) for i in range(len(ref_point))) == pytest.approx(1.0)
 
 
+def test_smoke_metrics_front_is_the_last_evaluations_front(smoke_root):
+    """metrics.json's front per seed is exactly the on-front points of that run's last evaluation."""
+    _, folder = smoke("exp4_sac_vs_capql", smoke_root)
+    metrics = json.loads((folder / "metrics.json").read_text())
+    for arm in ("capql", "sac"):
+        for run in run_dirs(folder, arm):
+            fronts = rows(run / "fronts.csv")
+            last = fronts[-1]["step"]
+            expected = [
+                [float(p[f"objective_{i}"]) for i in range(3)]
+                for p in fronts
+                if p["step"] == last and p["on_front"] == "1"
+            ]
+            recorded = metrics["arms"][arm]["seeds"][run.name.split("__")[2]]["front"]
+            np.testing.assert_allclose(recorded, expected)
+            assert len(recorded) == int(rows(run / "evals.csv")[-1]["cardinality"])
+
+
+def test_default_reference_point_is_the_objective_floors_times_the_episode_cap():
+    """(-10500, -15000, -500) for a 1000-step cap, as benchmarks/README.md gives it; (-525, -750, -25) for 50."""
+    load_script("exp4_sac_vs_capql")  # puts the harness on sys.path
+    from harness.config import FrontConfig
+    from harness.pareto import resolve_front
+
+    for cap, expected in ((1000, (-10500.0, -15000.0, -500.0)), (50, (-525.0, -750.0, -25.0))):
+        spec = resolve_front(FrontConfig(max_episode_steps=cap, n_weights=3, eu_weights=3), "mo-bh-dyn-v0", 3)
+        assert spec.ref_point == pytest.approx(expected)
+
+
+def test_front_indicators_leave_dominated_points_out():
+    """Hypervolume, expected utility and cardinality count the non-dominated points only."""
+    import mo_gymnasium as mo_gym
+
+    load_script("exp4_sac_vs_capql")
+    from harness.pareto import FrontEvaluator
+    from harness.spec import FrontSpec
+
+    spec = FrontSpec(((1.0, 0.0), (0.0, 1.0)), 1, 10, ((1.0, 0.0), (0.5, 0.5), (0.0, 1.0)), (0.0, 0.0), ("a", "b"))
+    evaluator = FrontEvaluator(spec, lambda: mo_gym.make("mo-mountaincarcontinuous-v0"), seed=0)
+    points = [((1.0, 0.0), np.array([3.0, 1.0])), ((0.0, 1.0), np.array([1.0, 3.0])), (None, np.array([1.0, 1.0]))]
+    result = evaluator._indicators(points, seconds=0.0)
+    assert [p.on_front for p in result.points] == [True, True, False]
+    assert result.cardinality == 2
+    assert result.hypervolume == pytest.approx(3 * 1 + 1 * 3 - 1 * 1)  # the union of the two boxes from (0, 0)
+    assert result.expected_utility == pytest.approx((3 + 2 + 3) / 3)  # best of the two per weight, averaged
+
+
 def test_smoke_tensorboard_has_the_panels(smoke_root):
     """TensorBoard holds the four panels and the reward terms, one event per logged row."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator

@@ -95,6 +95,8 @@ def test_friction_and_mass_scale_model_fields():
         assert ((ratio >= 0.8) & (ratio <= 1.2)).all() and ratio.std() > 0
         total = env.unwrapped.model.body_subtreemass[1]
         assert total == pytest.approx(env.unwrapped.model.body_mass[1:].sum())  # derived constants updated
+        inertia_ratio = env.unwrapped.model.body_inertia[1:] / nominal.body_inertia[1:]
+        np.testing.assert_allclose(inertia_ratio, np.repeat(ratio[:, None], 3, axis=1))  # each link as its mass
 
 
 def test_observation_noise_statistics():
@@ -232,6 +234,33 @@ def test_perturbation_argument_errors(factory, message):
     """Bad wrapper arguments, or an env the wrapper cannot act on, raise a ValueError naming them."""
     with pytest.raises(ValueError, match=message):
         factory()
+
+
+def test_episode_figures_follow_their_definitions():
+    """Distance, speed, energy and the RMS tracking errors of an episode, recomputed from its own rollout."""
+    report = evaluate(BASELINES["hold"], conditions=default_conditions()[:1], seeds=(0,), max_steps=60)
+    episode = report.conditions[0].episodes[0]
+    env = gym.make("bh-dyn-v0", max_episode_steps=60)
+    _, info = env.reset(seed=0)
+    act, start = hold_policy(env), np.array(info["com"])
+    energy, com, feet, joints = 0.0, [], [], []
+    obs, steps, done = None, 0, False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(act(obs))
+        done, steps = terminated or truncated, steps + 1
+        com_sq, feet_sq, joint_sq = info["tracking_error"]
+        energy += info["mechanical_energy"]
+        com.append(np.sqrt(com_sq))
+        feet.append(np.sqrt(feet_sq / 2))  # RMS over the two soles
+        joints.append(np.sqrt(joint_sq / 14))  # RMS over the 14 joints
+    distance = float(info["com"][1] - start[1])  # along +y, the walking direction
+    assert episode.steps == steps == 60 and episode.survived
+    assert episode.distance == pytest.approx(distance)
+    assert episode.speed == pytest.approx(distance / (60 * env.unwrapped.dt))
+    assert episode.energy == pytest.approx(energy)
+    assert episode.com_error == pytest.approx(np.mean(com))
+    assert episode.feet_error == pytest.approx(np.mean(feet))
+    assert episode.joint_error == pytest.approx(np.mean(joints))
 
 
 def test_evaluate_reports_every_quantity(tmp_path):

@@ -143,12 +143,21 @@ def test_extends_periodically(reference):
     k0, period = reference.periodic_start, reference.period
     np.testing.assert_allclose(long.com[k0 + period : k0 + 2 * period], long.com[k0 : k0 + period] + reference.stride)
     np.testing.assert_allclose(long.qpos[k0 + period :, 7:], long.qpos[k0 : len(long) - period, 7:])
+    np.testing.assert_allclose(long.feet[k0 + period : k0 + 2 * period], long.feet[k0 : k0 + period] + reference.stride)
+    np.testing.assert_allclose(long.qpos[k0 + period :, :3], long.qpos[k0 : len(long) - period, :3] + reference.stride)
     step = np.abs(np.diff(long.com, axis=0)).max()
     assert step < 1.0 * DT  # no jump at any wrap: under 1 m/s between samples
     assert long.com[-1, 1] > 30 * 0.35  # keeps walking forward
     for bad in (0, -5, 2.5, True):
         with pytest.raises(ValueError, match="positive number of samples"):
             reference.extended(bad)
+
+
+def test_phase_starts_each_period_at_zero(reference):
+    """The gait phase is 0 where the periodic part starts and repeats, pi halfway through a period."""
+    k0, period = reference.periodic_start, reference.period
+    np.testing.assert_allclose(reference.phase([k0, k0 + period // 2, k0 + period, k0 + 3 * period]), [0, np.pi, 0, 0])
+    assert 0 <= reference.phase(k0 - 1) < 2 * np.pi
 
 
 def test_reference_arrays_are_read_only(bh_model, reference):
