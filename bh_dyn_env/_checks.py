@@ -26,6 +26,11 @@ def is_flag(value: object) -> bool:
     return isinstance(value, (bool, np.bool_))
 
 
+def is_integer(value: object) -> bool:
+    """Whether ``value`` is an integer (Python's or NumPy's), not a bool, float or string."""
+    return isinstance(value, int | np.integer) and not is_flag(value)
+
+
 def real_pair(value: object) -> tuple[float, float] | None:
     """``value`` as a pair of real numbers (NaN and infinities included, bools not), or None if it is not one."""
     try:

@@ -31,7 +31,7 @@ import gymnasium as gym
 import numpy as np
 
 import bh_dyn_env  # noqa: F401  (registers the environments)
-from bh_dyn_env._checks import is_flag, mujoco_base
+from bh_dyn_env._checks import is_integer, mujoco_base
 from bh_dyn_env.perturbations import FrictionScale, MassScale, ObservationNoise, Push, RoughTerrain
 
 __all__ = [
@@ -383,7 +383,7 @@ def evaluate(
     """
     conditions = default_conditions(env_id) if conditions is None else tuple(conditions)
     seeds = _checked_seeds(seeds)
-    if not (isinstance(max_steps, int | np.integer) and not is_flag(max_steps) and max_steps >= 1):
+    if not (is_integer(max_steps) and max_steps >= 1):
         raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
     max_steps = int(max_steps)
     if weights is not None and isinstance(policy, Baseline):
@@ -443,7 +443,7 @@ def _checked_seeds(seeds: Iterable[int]) -> tuple[int, ...]:
     """
     ordered = isinstance(seeds, Iterable) and not isinstance(seeds, str | bytes | set | frozenset | Mapping)
     given = tuple(seeds) if ordered else None
-    if not given or not all(isinstance(s, int | np.integer) and not is_flag(s) and s >= 0 for s in given):
+    if not given or not all(is_integer(s) and s >= 0 for s in given):
         raise ValueError(f"seeds must be one or more non-negative integers, in order, got {seeds!r}")
     if len(set(given)) != len(given):
         raise ValueError(f"seeds must be distinct, got {seeds!r}")

@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 
 from bh_dyn_env._checks import is_finite_number, mujoco_base, nonnegative_array, real_pair
-from bh_dyn_env.wrappers import recorded, stream_key
+from bh_dyn_env.wrappers import copies_beneath, recorded, stream_key
 
 __all__ = ["FrictionScale", "MassScale", "ObservationNoise", "Push", "RoughTerrain"]
 
@@ -128,11 +128,8 @@ def _default_root_body(base: gym.Env) -> str:
 def _refuse_stacking(wrapper_type: type, env: gym.Env) -> None:
     """A model-writing wrapper over another of its class: the inner one writes last, at its reset,
     and would silently undo the outer one's change."""
-    inner = env
-    while isinstance(inner, gym.Wrapper):
-        if type(inner) is wrapper_type:
-            raise ValueError(f"env is already wrapped in {wrapper_type.__name__}: use one, with the combined setting")
-        inner = inner.env
+    if copies_beneath(wrapper_type, env):
+        raise ValueError(f"env is already wrapped in {wrapper_type.__name__}: use one, with the combined setting")
 
 
 class _ModelScale(_SeededWrapper):

@@ -24,13 +24,19 @@ def recorded(value: object) -> object:
     return value.tolist() if isinstance(value, np.ndarray) else value
 
 
+def copies_beneath(wrapper_type: type, env: gym.Env) -> int:
+    """How many wrappers of ``wrapper_type`` ``env`` already is or wraps."""
+    count, inner = 0, env
+    while isinstance(inner, gym.Wrapper):
+        count += type(inner) is wrapper_type
+        inner = inner.env
+    return count
+
+
 def stream_key(wrapper: gym.Wrapper, env: gym.Env, tag: int) -> tuple[int, ...]:
     """The ``SeedSequence`` spawn key of a wrapper's private stream: its tag, and, when it wraps
     others of its class, how many, so that stacked copies draw independent numbers."""
-    depth, inner = 0, env
-    while isinstance(inner, gym.Wrapper):
-        depth += type(inner) is type(wrapper)
-        inner = inner.env
+    depth = copies_beneath(type(wrapper), env)
     return (tag,) if depth == 0 else (tag, depth)
 
 

@@ -229,7 +229,7 @@ class RobustnessConfig:
 
     def check(self, env_id: str, env_kwargs: Mapping[str, Any]) -> None:
         """Refuse, before training, what the evaluation of the final policies would fail on."""
-        from bh_dyn_env.evaluation import OWN_ENV_KWARGS, check_setup, default_conditions, require_measurable
+        from bh_dyn_env.evaluation import check_setup, default_conditions, require_measurable
 
         _positive_int("robustness.episodes", self.episodes)
         _positive_int("robustness.max_steps", self.max_steps)
@@ -238,9 +238,9 @@ class RobustnessConfig:
             raise ValueError(f"robustness.conditions: {', '.join(sorted(unknown))} not available for {env_id}")
         if not self.enabled:
             return
-        from harness.robustness import chosen_conditions
+        from harness.robustness import chosen_conditions, evaluated_env_kwargs
 
-        kwargs = evaluated_env_kwargs(env_kwargs, OWN_ENV_KWARGS)
+        kwargs = evaluated_env_kwargs(env_kwargs)
         try:
             check_setup(chosen_conditions(self.conditions, env_id), kwargs)
             env = gym.make(env_id, disable_env_checker=True, **kwargs)
@@ -256,11 +256,6 @@ class RobustnessConfig:
         if not self.enabled:
             return {}
         return {"robustness": RobustnessEvaluation(self.conditions, self.episodes, self.max_steps)}
-
-
-def evaluated_env_kwargs(env_kwargs: Mapping[str, Any], own: Sequence[str]) -> dict[str, Any]:
-    """An arm's env keywords for its evaluation: its episode limit and termination shape training only."""
-    return {key: value for key, value in env_kwargs.items() if key not in own}
 
 
 @dataclass

@@ -17,7 +17,6 @@ from typing import Any
 
 import numpy as np
 
-from harness.config import evaluated_env_kwargs
 from harness.run import read_json
 from harness.spec import Experiment, TrainedPolicy
 
@@ -43,7 +42,7 @@ class RobustnessEvaluation:
     max_steps: int
 
     def __call__(self, policy: TrainedPolicy) -> dict[str, float]:
-        from bh_dyn_env.evaluation import OWN_ENV_KWARGS, evaluate
+        from bh_dyn_env.evaluation import evaluate
 
         arm = policy.arm
         report = evaluate(
@@ -53,13 +52,20 @@ class RobustnessEvaluation:
             seeds=range(self.episodes),
             max_steps=self.max_steps,
             weights=policy.weights,
-            env_kwargs=evaluated_env_kwargs(arm.env_kwargs, OWN_ENV_KWARGS),
+            env_kwargs=evaluated_env_kwargs(arm.env_kwargs),
             policy_name=f"{arm.label}, seed {policy.seed}",
         )
         if policy.directory is not None:
             report.save_json(policy.directory / REPORT)
             report.plot(policy.directory / "robustness.png")
         return headline(report.to_dict()["conditions"])
+
+
+def evaluated_env_kwargs(env_kwargs: Mapping[str, Any]) -> dict[str, Any]:
+    """An arm's env keywords for its evaluation: its episode limit and termination shape training only."""
+    from bh_dyn_env.evaluation import OWN_ENV_KWARGS
+
+    return {key: value for key, value in env_kwargs.items() if key not in OWN_ENV_KWARGS}
 
 
 def chosen_conditions(names: Sequence[str], env_id: str) -> list:

@@ -13,7 +13,7 @@ from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.spaces import Box
 
 from bh_dyn_env import robot
-from bh_dyn_env._checks import checked_action, is_finite_number, is_flag, real_pair, resolve_xml
+from bh_dyn_env._checks import checked_action, is_finite_number, is_flag, is_integer, real_pair, resolve_xml
 from bh_dyn_env.reference import BipedSpec, GaitParameters
 from bh_dyn_env.reference.lipm import as_gait
 from bh_dyn_env.reference.tracking import ReferenceTracker, name_id
@@ -509,7 +509,7 @@ def _check_render_arguments(model: mujoco.MjModel, kwargs: dict) -> None:
     free camera) or die on at the first frame (a camera id out of range, a negative size)."""
     for name in ("width", "height"):
         value = kwargs.get(name)
-        if value is not None and not (isinstance(value, int | np.integer) and not is_flag(value) and value >= 1):
+        if value is not None and not (is_integer(value) and value >= 1):
             raise ValueError(f"{name} must be a positive integer, got {value!r}")
     camera_name = kwargs.get("camera_name")
     if camera_name is not None and (
@@ -517,16 +517,14 @@ def _check_render_arguments(model: mujoco.MjModel, kwargs: dict) -> None:
     ):
         raise ValueError(f"camera_name {camera_name!r} is not a camera of the model")
     camera_id = kwargs.get("camera_id")
-    if camera_id is not None and not (
-        isinstance(camera_id, int | np.integer) and not is_flag(camera_id) and -1 <= camera_id < model.ncam
-    ):
+    if camera_id is not None and not (is_integer(camera_id) and -1 <= camera_id < model.ncam):
         raise ValueError(f"camera_id must be -1 (the free camera) or below {model.ncam}, got {camera_id!r}")
 
 
 def _check_arguments(arguments: dict) -> None:
     """Raise a ValueError that names the first bad constructor argument."""
     frame_skip = arguments["frame_skip"]
-    if not (isinstance(frame_skip, (int, np.integer)) and not is_flag(frame_skip) and frame_skip >= 1):
+    if not (is_integer(frame_skip) and frame_skip >= 1):
         raise ValueError(f"frame_skip must be a positive integer, got {frame_skip!r}")
     weights = ("forward_reward_weight", "healthy_reward", "robustness_reward_weight", "com_tracking_weight",
                "feet_tracking_weight", "joint_tracking_weight", "efficiency_reward_weight", "ctrl_cost_weight",

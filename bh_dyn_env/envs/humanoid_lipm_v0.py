@@ -97,7 +97,8 @@ class HumanoidLIPMEnv(BHDynEnv):
     - *efficiency* $R_e = K_e \frac{M g d}{M g d + E + \epsilon}$ with `efficiency_form="bounded"`
       (default), $M$ the model's mass at reset (42.1 kg unless a `MassScale` changes it), $E$
       the energy the 17 motors spend over the step, $d$ the horizontal CoM displacement;
-      `efficiency_form="paper"` keeps the paper's ratio, made finite. $K_e$ = `efficiency_reward_weight` (default 5), $\epsilon$ = `efficiency_epsilon`.
+      `efficiency_form="paper"` keeps the paper's ratio, made finite. $K_e$ =
+      `efficiency_reward_weight` (default 5), $\epsilon$ = `efficiency_epsilon`.
     - *ctrl* $R_c = -w_{ctrl} \lVert a \rVert^2$ of the clipped action; $w_{ctrl}$ =
       `ctrl_cost_weight` (default 0.1, as in `Humanoid-v5`).
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from bh_dyn_env._checks import is_finite_number, is_flag
+from bh_dyn_env._checks import is_finite_number, is_integer
 
 __all__ = ["BipedSpec", "IKError", "WholeBodyIK"]
 
@@ -100,7 +100,7 @@ def _check_tuning(damping: float, tolerance: float, max_iterations: int, max_ste
     for name, value in (("tolerance", tolerance), ("max_step", max_step)):
         if not (is_finite_number(value) and value > 0):
             raise ValueError(f"{name} must be a positive number, got {value!r}")
-    if not (isinstance(max_iterations, int | np.integer) and not is_flag(max_iterations) and max_iterations >= 1):
+    if not (is_integer(max_iterations) and max_iterations >= 1):
         raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from bh_dyn_env._checks import is_finite_number, is_flag
+from bh_dyn_env._checks import is_finite_number, is_flag, is_integer
 from bh_dyn_env.reference.ik import BipedSpec, IKError, WholeBodyIK
 from bh_dyn_env.reference.lipm import GaitParameters, as_gait, plan_gait
 
@@ -76,7 +76,7 @@ class ReferenceTrajectory:
 
     def extended(self, n: int) -> ReferenceTrajectory:
         """The first ``n`` samples, repeating the period as often as needed."""
-        if not (isinstance(n, (int, np.integer)) and not is_flag(n) and n >= 1):
+        if not (is_integer(n) and n >= 1):
             raise ValueError(f"n must be a positive number of samples, got {n!r}")
         if n <= len(self):
             fields = {name: getattr(self, name)[:n] for name in ("com", "feet", "qpos", "stance")}
