@@ -62,7 +62,7 @@ PRESETS = {
         seeds=(0, 1),
         budget=Budget(chunks=2, chunk_steps=150),
         sac=SACConfig(learning_starts=100, batch_size=32, net_arch=(32, 32)),
-        robustness=RobustnessConfig(conditions=("nominal", "push_0.6"), episodes=1, max_steps=50),
+        robustness=RobustnessConfig(conditions=("nominal", "push_0.6"), episodes=1, max_steps=250),
     ),
 }
 

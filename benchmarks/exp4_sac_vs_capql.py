@@ -77,7 +77,7 @@ PRESETS = {
         sac=SACConfig(learning_starts=100, batch_size=32, net_arch=(32, 32)),
         capql=CAPQLConfig(learning_starts=64, batch_size=32, net_arch=(32, 32)),
         front=FrontConfig(n_weights=3, episodes=1, max_episode_steps=50),
-        robustness=RobustnessConfig(conditions=("nominal", "push_0.6"), episodes=1, max_steps=50),
+        robustness=RobustnessConfig(conditions=("nominal", "push_0.6"), episodes=1, max_steps=250),
     ),
 }
 

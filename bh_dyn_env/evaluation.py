@@ -22,6 +22,7 @@ import argparse
 import json
 import math
 import statistics
+import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -370,7 +371,8 @@ def evaluate(
         seeds: One episode per seed and condition; the same distinct non-negative seeds, in
             order, for every condition.
         max_steps: Episode length limit (steps); reaching it counts as survival. The default
-            push conditions kick every 2 s: a limit under 2 s meets none, and they read as nominal.
+            push conditions kick every 2 s: with a limit of 2 s or less no kick acts, they read
+            as nominal, and a warning says so.
         weights: Preference weights for a multi-objective agent (not for a :class:`Baseline`).
         env_kwargs: Keyword arguments for every environment (e.g. ``use_reference=False``);
             not ``max_episode_steps`` (``max_steps`` is the limit) nor
@@ -397,6 +399,7 @@ def evaluate(
         require_measurable(env, env_id)
         if condition.wrap is not None:
             env = condition.wrap(env)
+            _warn_if_never_pushed(env, condition.name, max_steps)
         act = _make_policy(policy, env, weights)
         episodes = tuple(_run_episode(env, act, seed, max_steps) for seed in seeds)
         results.append(ConditionResult(condition.name, condition.description, episodes))
@@ -404,6 +407,20 @@ def evaluate(
     if policy_name is None:
         policy_name = policy.name if isinstance(policy, Baseline) else type(policy).__name__
     return RobustnessReport(env_id, policy_name, max_steps, seeds, tuple(results))
+
+
+def _warn_if_never_pushed(env: gym.Env, condition: str, max_steps: int) -> None:
+    """Warn when an episode ends before any kick of the condition's Push can act: it reads as nominal."""
+    inner = env
+    while isinstance(inner, gym.Wrapper):
+        if isinstance(inner, Push) and inner.interval_steps >= max_steps:
+            warnings.warn(
+                f"condition {condition!r} kicks every {inner.interval_steps} steps, but max_steps={max_steps}: "
+                f"no kick acts within an episode, so it measures the nominal gait",
+                stacklevel=3,
+            )
+            return
+        inner = inner.env
 
 
 def check_setup(conditions: Sequence[Condition], env_kwargs: Mapping[str, Any]) -> None:
@@ -508,7 +525,7 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
         "--max-steps",
         type=int,
         default=1000,
-        help="episode length limit (steps); the push conditions kick every 2 s, so below 2 s of steps none comes",
+        help="episode length limit (steps); the push conditions kick every 2 s, so in 2 s of steps or fewer none acts",
     )
     parser.add_argument(
         "--conditions", nargs="+", choices=names, help="conditions to run; all of those for --env if not given"

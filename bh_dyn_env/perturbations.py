@@ -101,6 +101,11 @@ class Push(_SeededWrapper):
         self._every = max(1, round(interval / base.dt))
         self._steps = 0
 
+    @property
+    def interval_steps(self) -> int:
+        """Control steps between kicks: the first kick follows this many steps after reset."""
+        return self._every
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         self._reseed(seed)
         self._steps = 0

@@ -310,6 +310,9 @@ def test_smoke_final_policies_are_evaluated_for_robustness(name, smoke_root):
             assert final["nominal_speed"] == pytest.approx(nominal["speed"])
             assert final["worst_survival"] == report["conditions"]["push_0.6"]["summary"]["survival_rate"]
             assert (run / "robustness.png").read_bytes().startswith(PNG)
+            timing = json.loads((run / "timing.json").read_text())
+            spent = timing["train_seconds"] + timing["eval_seconds"] + timing["final_eval_seconds"]
+            assert timing["final_eval_seconds"] > 0 and timing["wall_seconds"] > spent  # the final evaluation counts
         summary = metrics["arms"][arm]["summary"]["final"]
         assert summary["robustness.nominal_survival"]["n"] == len(SMOKE_SEEDS)
     assert (folder / "robustness.png").read_bytes().startswith(PNG)

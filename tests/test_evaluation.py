@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import warnings
 
 import gymnasium as gym
 import mujoco
@@ -266,16 +267,28 @@ def test_episode_figures_follow_their_definitions():
 def test_evaluate_reports_every_quantity(tmp_path):
     """evaluate() measures each condition over the seeds; the report saves and plots."""
     conditions = [c for c in default_conditions() if c.name in ("nominal", "push_0.6")]
-    report = evaluate(BASELINES["hold"], conditions=conditions, seeds=(0, 1), max_steps=150)
+    report = evaluate(BASELINES["hold"], conditions=conditions, seeds=(0, 1), max_steps=250)
     assert [c.name for c in report.conditions] == ["nominal", "push_0.6"]
     nominal = report.conditions[0].summary()
     assert nominal["survival_rate"] == 1.0 and nominal["episodes"] == 2
-    assert all(e.steps == 150 for e in report.conditions[0].episodes)
+    assert all(e.steps == 250 for e in report.conditions[0].episodes)
+    assert report.conditions[1].summary() != nominal  # the kick at 2 s acts within the episode
     assert nominal["joint_error"] > 0 and nominal["com_error"] > 0 and nominal["energy"] > 0
     saved = json.loads(report.save_json(tmp_path / "r.json").read_text())
     assert saved["conditions"]["push_0.6"]["summary"]["episodes"] == 2
     assert report.plot(tmp_path / "r.png").stat().st_size > 10_000
     assert "push_0.6" in report.table()
+
+
+def test_pushes_beyond_the_episode_warn():
+    """A push condition whose first kick cannot act before max_steps warns that it measures the nominal gait."""
+    pushed = [c for c in default_conditions() if c.name == "push_0.3"]
+    with pytest.warns(UserWarning, match="'push_0.3' kicks every 200 steps, but max_steps=200"):
+        evaluate(BASELINES["zero"], conditions=pushed, seeds=(0,), max_steps=200)
+    often = Condition("often", "", lambda env: Push(env, speed=0.3, interval=0.04))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        evaluate(BASELINES["zero"], conditions=[often], seeds=(0,), max_steps=5)
 
 
 def test_zero_policy_falls_and_has_no_cost_of_transport():

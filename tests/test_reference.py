@@ -306,6 +306,40 @@ def test_phase_durations_must_fit_the_sampling_period(bh_model):
         generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(single_support=0.805), DT, use_cache=False)
 
 
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"single_support": 1e300}, "span .* samples"),  # an OverflowError from cosh before
+        ({"launch_duration": 1e200}, "span .* samples"),  # NumPy's "Maximum allowed dimension exceeded"
+        ({"gravity": 1e300}, "single_support=0.8 s lasts .* LIPM time constants"),  # an OverflowError
+        ({"com_height": 1e300}, "single_support=0.8 s lasts .* LIPM time constants"),  # a ZeroDivisionError
+    ],
+)
+def test_gaits_the_pendulum_cannot_plan_are_named(plan, changes, message):
+    """Durations or heights beyond the closed form's range name the gait parameters, not a math error."""
+    with pytest.raises(ValueError, match=message):
+        plan_gait(GaitParameters(**changes), DT, plan.com[0], plan.feet[0], np.array(robot.FORWARD))
+
+
+@pytest.mark.parametrize(
+    "argument, value, message",
+    [
+        ("gait", {"step_length": 0.3}, "gait must be a GaitParameters"),
+        ("dt", 0.0, "dt must be a positive number"),
+        ("home_com", [np.nan, 0.0, 0.8], "home_com must be a finite array of shape"),
+        ("home_feet", np.zeros((3, 3)), "home_feet must be a finite array of shape"),
+        ("forward", [1.0, 0.0, 1.0], "forward must be a nonzero horizontal vector"),
+        ("forward", "ahead", "forward must be a finite array"),
+    ],
+)
+def test_bad_plan_arguments_raise(plan, argument, value, message):
+    """plan_gait, public for custom planners, names a bad argument (a NaN home CoM used to plan NaN)."""
+    arguments = {"gait": GaitParameters(), "dt": DT, "home_com": plan.com[0], "home_feet": plan.feet[0]}
+    arguments = {**arguments, "forward": np.array(robot.FORWARD), argument: value}
+    with pytest.raises(ValueError, match=message):
+        plan_gait(**arguments)
+
+
 def test_unreachable_steps_raise(bh_model):
     """Steps beyond the legs' reach raise an IKError (a ValueError) that says what to change."""
     with pytest.raises(IKError, match="step_length"):

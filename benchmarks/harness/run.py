@@ -130,6 +130,7 @@ class _Session:
             "wandb_id": state.get("wandb_id") or uuid.uuid4().hex[:12],
         }
         self._earlier_wall = self._state["wall_seconds"]  # of the sessions before this one
+        self._final_seconds: float | None = None
         self._started = time.perf_counter()
         torch.set_num_threads(experiment.torch_threads)
         write_json(self._dir / "status.json", {"status": "running", "steps": self._state["steps"]})
@@ -237,10 +238,14 @@ class _Session:
         weights = tuple([1.0 / dim] * dim) if dim else None
         policy = TrainedPolicy(arm, self._seed, self._trainer.steps, self._trainer.model, weights, self._dir)
         results: dict[str, Mapping[str, float]] = {}
+        began = time.perf_counter()
         for name, evaluation in self._experiment.final_evaluations.items():
             # An undefined figure (a cost of transport without progress) is null: JSON has no NaN.
             results[name] = {key: _finite_or_none(value) for key, value in evaluation(policy).items()}
         write_json(self._dir / "final.json", results)
+        self._final_seconds = time.perf_counter() - began
+        self._state["wall_seconds"] = self._wall_seconds()
+        self._write_timing()
 
     def _write_status(self, status: str) -> None:
         write_json(self._dir / "status.json", {"status": status, "steps": self._state["steps"]})
@@ -257,6 +262,8 @@ class _Session:
                 "wall_seconds": self._state["wall_seconds"],
                 "sessions": self._state["sessions"],
                 "steps_per_second": self._state["steps"] / train if train else 0.0,
+                # The final evaluations' time, apart from eval_share's (none until they ran).
+                "final_eval_seconds": self._final_seconds,
             },
         )
 

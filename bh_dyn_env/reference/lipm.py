@@ -30,6 +30,10 @@ from bh_dyn_env._checks import is_finite_number, real_pair
 __all__ = ["GaitParameters", "GaitPlan", "plan_gait"]
 
 RIGHT, LEFT = 0, 1
+MAX_PLAN_SAMPLES = 1_000_000
+"""Most samples in a plan (launch and four steps): 10,000 s at the envs' 0.01 s."""
+OMEGA_T_RANGE = (1e-3, 50.0)
+"""Single support in LIPM time constants: the default gait's is 2.8."""
 
 
 @dataclass(frozen=True)
@@ -151,6 +155,31 @@ class GaitPlan:
     stride: np.ndarray
 
 
+def _checked_plan_arguments(gait, dt, home_com, home_feet, forward):
+    """The arguments of :func:`plan_gait` as a gait and float arrays, or a ValueError naming the bad one."""
+    if not isinstance(gait, GaitParameters):
+        raise ValueError(f"gait must be a GaitParameters, got {type(gait).__name__}")
+    if not (is_finite_number(dt) and dt > 0):
+        raise ValueError(f"dt must be a positive number, got {dt!r}")
+    arrays = []
+    for name, value, shape in (
+        ("home_com", home_com, (3,)),
+        ("home_feet", home_feet, (2, 3)),
+        ("forward", forward, (3,)),
+    ):
+        try:
+            array = np.array(value, dtype=float)
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"{name} must be a finite array of shape {shape}, got {value!r}") from error
+        if array.shape != shape or not np.isfinite(array).all():
+            raise ValueError(f"{name} must be a finite array of shape {shape}, got {value!r}")
+        arrays.append(array)
+    home_com, home_feet, forward = arrays
+    if forward[2] != 0 or not forward.any():
+        raise ValueError(f"forward must be a nonzero horizontal vector, got {forward!r}")
+    return gait, float(dt), home_com, home_feet, forward
+
+
 def _samples(duration: float, dt: float, name: str) -> int:
     """Number of samples in a phase; phases must last a whole number of samples."""
     n = round(duration / dt)
@@ -239,8 +268,13 @@ def plan_gait(
 
     Returns:
         The sampled plan, whose first sample is the home posture.
+
+    Raises:
+        ValueError: Naming the argument or gait parameters, for a bad argument, phases that are
+            not whole numbers of samples, a plan of over ``MAX_PLAN_SAMPLES`` samples, or a
+            single support outside ``OMEGA_T_RANGE`` LIPM time constants.
     """
-    forward = np.asarray(forward, dtype=float)
+    gait, dt, home_com, home_feet, forward = _checked_plan_arguments(gait, dt, home_com, home_feet, forward)
     forward = forward / np.linalg.norm(forward)
     left = np.cross([0.0, 0.0, 1.0], forward)
     to_local = np.stack([forward, left])  # rows: local x, local y in world coordinates
@@ -252,11 +286,29 @@ def plan_gait(
 
     z0 = float(home_com[2] - origin[2])
     zc = z0 if gait.com_height is None else gait.com_height
+    if zc <= 0:
+        raise ValueError(
+            f"the CoM must be above the soles: com_height is None and the home CoM is {z0:.3g} m above them"
+        )
     omega = math.sqrt(gait.gravity / zc)
     n_launch = _samples(gait.launch_duration, dt, "launch_duration")
     n_single = _samples(gait.single_support, dt, "single_support")
     n_double = _samples(gait.double_support, dt, "double_support")
+    n_steps = 4  # two transition steps, then one period of two steps
+    n_total = n_launch + n_steps * (n_single + n_double)
+    if n_total > MAX_PLAN_SAMPLES:
+        raise ValueError(
+            f"GaitParameters launch_duration, single_support and double_support span {n_total:.3g} samples of "
+            f"dt={dt}; a plan holds at most {MAX_PLAN_SAMPLES:,}"
+        )
     T, Td, TL = n_single * dt, n_double * dt, n_launch * dt
+    low, high = OMEGA_T_RANGE
+    if not low <= omega * T <= high:
+        # Beyond these the closed form's cosh overflows, or its tanh(omega T / 2) divides as zero.
+        raise ValueError(
+            f"GaitParameters single_support={T:.6g} s lasts {omega * T:.3g} LIPM time constants "
+            f"sqrt(com_height / gravity) = sqrt({zc:.6g} / {gait.gravity:.6g}); the plan needs {low} to {high}"
+        )
     pendulum = _Pendulum(omega, T)
     half_t = math.tanh(omega * T / 2)
 
@@ -284,8 +336,6 @@ def plan_gait(
     x_start = feet0[RIGHT, 0] + vx_start * TL / 2
     x, v = np.array([x_start, y_start]), np.array([vx_start, vy_start])
 
-    n_steps = 4  # two transition steps, then one period of two steps
-    n_total = n_launch + n_steps * (n_single + n_double)
     com_xy = np.empty((n_total, 2))
     vel_xy = np.empty((n_total, 2))
     acc_xy = np.empty((n_total, 2))
