@@ -48,7 +48,9 @@ __all__ = [
     "default_conditions",
     "evaluate",
     "hold_policy",
+    "random_policy",
     "require_measurable",
+    "zero_policy",
 ]
 
 Policy = Callable[[np.ndarray], np.ndarray]

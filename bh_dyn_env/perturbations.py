@@ -27,15 +27,15 @@ __all__ = ["FrictionScale", "MassScale", "ObservationNoise", "Push", "RoughTerra
 Scale = float | tuple[float, float]
 
 
-def _checked_scale(name: str, scale: Scale) -> float | tuple[float, float]:
+def _checked_scale(scale: Scale) -> float | tuple[float, float]:
     """``scale`` as a positive float or an ordered pair of them (from a list or an array too)."""
     if is_finite_number(scale) and scale > 0:
         return float(scale)
     pair = real_pair(scale)
     if pair is None or not all(is_finite_number(v) and v > 0 for v in pair):
-        raise ValueError(f"{name} must be a positive number or a (low, high) pair of them, got {scale!r}")
+        raise ValueError(f"scale must be a positive number or a (low, high) pair of them, got {scale!r}")
     if pair[0] > pair[1]:
-        raise ValueError(f"{name} must be (low, high) with low <= high, got {scale!r}")
+        raise ValueError(f"scale must be (low, high) with low <= high, got {scale!r}")
     return float(pair[0]), float(pair[1])
 
 
@@ -140,8 +140,8 @@ def _refuse_stacking(wrapper_type: type, env: gym.Env) -> None:
 class _ModelScale(_SeededWrapper):
     """Scales a model field from its nominal value at every reset."""
 
-    def __init__(self, env: gym.Env, scale: Scale, name: str):
-        checked = _checked_scale(name, scale)
+    def __init__(self, env: gym.Env, scale: Scale):
+        checked = _checked_scale(scale)
         mujoco_base(env, type(self).__name__)
         _refuse_stacking(type(self), env)
         super().__init__(env, scale=scale)
@@ -175,7 +175,7 @@ class FrictionScale(_ModelScale):
     """
 
     def __init__(self, env: gym.Env, scale: Scale = (0.5, 1.5)):
-        super().__init__(env, scale, "scale")
+        super().__init__(env, scale)
         self._nominal = env.unwrapped.model.geom_friction[:, 0].copy()
 
     def _apply(self) -> None:
@@ -198,7 +198,7 @@ class MassScale(_ModelScale):
     """
 
     def __init__(self, env: gym.Env, scale: Scale = (0.8, 1.2)):
-        super().__init__(env, scale, "scale")
+        super().__init__(env, scale)
         model = env.unwrapped.model
         self._mass = model.body_mass.copy()
         self._inertia = model.body_inertia.copy()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import gymnasium as gym
 import numpy as np
 from gymnasium.spaces import Box
@@ -121,6 +123,16 @@ def _pays_own_robustness(base: gym.Env) -> bool:
     return bool(getattr(base, "_use_reference", False)) and getattr(base, "_robustness_reward_weight", 0.0) != 0.0
 
 
+def _tracked_joints(joints: Sequence[str] | None, base: gym.Env, spec: BipedSpec) -> tuple[str, ...]:
+    """The joints to track: the given names, else the env's own tracked joints, else the spec's legs."""
+    if joints is None:
+        return tuple(getattr(base, "tracked_joints", spec.leg_joints))
+    names = isinstance(joints, Sequence) and not isinstance(joints, str) and all(isinstance(n, str) for n in joints)
+    if not (names and joints):
+        raise ValueError(f"joints must be a non-empty sequence of joint names, got {joints!r}")
+    return tuple(joints)
+
+
 class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
     r"""Adds the robustness term of ``bh-dyn-v0``, tracking a LIPM reference gait, to a MuJoCo biped.
 
@@ -128,7 +140,7 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
     the wrapped environment's own model (:func:`bh_dyn_env.reference.generate_reference`,
     sampled at the environment's ``dt``), so the targets are consistent with the simulated
     robot. Every step it measures the whole-body CoM $c$, the two foot frames $p$ and the
-    spec's leg joints $q$, and adds
+    tracked joints $q$, and adds
 
     $$R_r = -\frac{K_r}{2}\left(w_c \lVert c - c^*\rVert^2 + w_f \sum_{feet}
     \lVert p - p^*\rVert^2 + w_j \lVert q - q^*\rVert^2\right)$$
@@ -168,6 +180,9 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
             0.01 s control period.
         home: The posture the reference starts from; by default ``spec.keyframe`` (``qpos0``
             without one).
+        joints: The joints whose angles are tracked; by default the env's ``tracked_joints``
+            where it has them (the package's envs, so the term is exactly theirs), else
+            ``spec.leg_joints``.
         robustness_reward_weight: $K_r$.
         com_tracking_weight: $w_c$.
         feet_tracking_weight: $w_f$.
@@ -186,6 +201,7 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         spec: BipedSpec | dict,
         gait: GaitParameters | dict | None = None,
         home: ArrayLike | None = None,
+        joints: Sequence[str] | None = None,
         robustness_reward_weight: float = 20.0,
         com_tracking_weight: float = 0.02,
         feet_tracking_weight: float = 0.02,
@@ -196,6 +212,7 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
             spec=spec,
             gait=gait,
             home=recorded(home),
+            joints=None if joints is None else list(joints),
             robustness_reward_weight=robustness_reward_weight,
             com_tracking_weight=com_tracking_weight,
             feet_tracking_weight=feet_tracking_weight,
@@ -221,7 +238,8 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         for name, value in weights.items():
             if not is_finite_number(value):
                 raise ValueError(f"{name} must be a finite number, got {value!r}")
-        self._tracker = ReferenceTracker(base.model, base.data, spec, spec.leg_joints, gait, base.dt, home=home)
+        joints = _tracked_joints(joints, base, spec)
+        self._tracker = ReferenceTracker(base.model, base.data, spec, joints, gait, base.dt, home=home)
         self.reference = self._tracker.reference
         # -K_r / 2 times the inner weights, applied to [CoM, feet, joints] errors in one product.
         self._error_weights = (

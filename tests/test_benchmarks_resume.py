@@ -191,3 +191,34 @@ def test_final_evaluations_plug_in(tmp_path):
     summary = report.metrics["arms"]["with_reference"]["summary"]["final"]
     assert summary["probe.steps"] == {"mean": 150.0, "std": None, "n": 1}
     assert "probe.action_0" in report.table
+
+
+@pytest.mark.parametrize(
+    "written, reported",
+    [
+        (None, "abandoned"),  # never started
+        ({"status": "running", "steps": 300}, "abandoned"),  # killed mid-chunk: its file still says running
+        ({"status": "stopped", "steps": 300}, "stopped"),
+        ({"status": "finished", "steps": 600}, "finished"),
+    ],
+)
+def test_abandoned_runs_say_so(tmp_path, written, reported):
+    """After a second Ctrl-C each run reports how it ended, and an interrupted one "abandoned", not "running"."""
+    sys.path.insert(0, str(BENCHMARKS))
+    try:
+        import exp2_sac_reference as exp2
+        from harness.config import parse
+        from harness.grid import _abandoned
+        from harness.run import write_json
+
+        args = parse(exp2.Args, exp2.PRESETS, ["--preset", "smoke", "--seeds", "0", "--arms", "with_reference"])
+        experiment = exp2.build(args, tmp_path / "experiment", 1)
+        run_dir = experiment.run_dir(experiment.arms[0], 0)
+        if written is not None:
+            run_dir.mkdir(parents=True)
+            write_json(run_dir / "status.json", written)
+        result = _abandoned(experiment, ("with_reference", 0))
+    finally:
+        sys.path.remove(str(BENCHMARKS))
+    assert result["status"] == reported
+    assert result["steps"] == (written or {}).get("steps", 0)

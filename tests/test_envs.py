@@ -34,12 +34,25 @@ class EnvFacts:
     action_size: int
     first_observed_body: int  # cinert, cvel and cfrc_ext rows are observed from this body on
     first_observed_dof: int  # qfrc_actuator from this dof on
+    healthy_z_range: tuple[float, float]  # the card's default
 
 
-BH = EnvFacts(episode_steps=3000, observation_size=455, action_size=14, first_observed_body=0, first_observed_dof=0)
-# Gymnasium's Humanoid-v5 limit, observation and actions.
+BH = EnvFacts(
+    episode_steps=3000,
+    observation_size=455,
+    action_size=14,
+    first_observed_body=0,
+    first_observed_dof=0,
+    healthy_z_range=(0.8, 1.5),
+)
+# Gymnasium's Humanoid-v5 limit, observation, actions and healthy torso heights.
 HUMANOID = EnvFacts(
-    episode_steps=1000, observation_size=348, action_size=17, first_observed_body=1, first_observed_dof=6
+    episode_steps=1000,
+    observation_size=348,
+    action_size=17,
+    first_observed_body=1,
+    first_observed_dof=6,
+    healthy_z_range=(1.0, 2.0),
 )
 FACTS = {"bh-dyn-v0": BH, "mo-bh-dyn-v0": BH, "humanoid-lipm-v0": HUMANOID, "mo-humanoid-lipm-v0": HUMANOID}
 # Each multi-objective id and its single-objective twin.
@@ -66,7 +79,9 @@ def rollout(env: gym.Env, seed: int, steps: int, action_seed: int = 0):
 
 
 def test_every_id_has_facts():
-    """The tests know the facts of every registered id, and every MO id has its scalar twin."""
+    """ENV_IDS is every id the package registers; the tests know its facts, and every MO id has its scalar twin."""
+    registered = {env_id for env_id, spec in gym.registry.items() if str(spec.entry_point).startswith("bh_dyn_env.")}
+    assert registered == set(ENV_IDS)
     assert set(FACTS) == set(ENV_IDS)
     assert set(SCALAR_TWIN) == set(MO_IDS) and set(SCALAR_TWIN.values()) <= set(ENV_IDS)
 
@@ -180,7 +195,7 @@ def test_reward_terms_follow_the_card(env_id, efficiency_form):
     forward = np.array(base.biped_spec.forward)
     robot_weight = model.body_mass[1:].sum() * np.linalg.norm(model.opt.gravity)
     joints = [model.joint(name).qposadr[0] for name in base.tracked_joints]
-    low, high = base._healthy_z_range
+    low, high = FACTS[env_id].healthy_z_range
     env.reset(seed=3)
     rng = np.random.default_rng(3)
     for k in range(1, 31):
@@ -241,9 +256,48 @@ def test_observation_structure(env_id):
     facts = FACTS[env_id]
     assert sum(v for k, v in structure.items() if k != "skipped_qpos") == obs.shape[0] == facts.observation_size
     d, b, v = base.data, facts.first_observed_body, facts.first_observed_dof
-    fields = [d.qpos[2:], d.qvel, d.cinert[b:].ravel(), d.cvel[b:].ravel(), d.qfrc_actuator[v:], d.cfrc_ext[b:].ravel()]
-    np.testing.assert_array_equal(obs, np.concatenate(fields))
+    fields = {
+        "qpos": d.qpos[structure["skipped_qpos"] :],
+        "qvel": d.qvel,
+        "cinert": d.cinert[b:].ravel(),
+        "cvel": d.cvel[b:].ravel(),
+        "qfrc_actuator": d.qfrc_actuator[v:],
+        "cfrc_ext": d.cfrc_ext[b:].ravel(),
+    }
+    start = 0
+    for key, field in fields.items():  # in the observation's order, each slice by its own size
+        np.testing.assert_array_equal(obs[start : start + structure[key]], field, err_msg=key)
+        start += structure[key]
+    assert start == obs.shape[0] and structure["gait_phase"] == 0
     env.close()
+
+
+def test_observation_structure_of_every_keyword():
+    """With each include_* and exclude_* keyword flipped, observation_structure still slices the observation."""
+    flips = {"exclude_current_positions_from_observation": False, "include_gait_phase_in_observation": True}
+    flips |= {f"include_{name}_in_observation": False for name in ("cinert", "cvel", "qfrc_actuator", "cfrc_ext")}
+    for keyword, value in flips.items():
+        env = gym.make("bh-dyn-v0", **{keyword: value})
+        obs, _ = env.reset(seed=0)
+        base = env.unwrapped
+        structure, d = base.observation_structure, base.data
+        phase = base.reference.phase(np.arange(1))[0]  # at reset
+        fields = {
+            "qpos": d.qpos[structure["skipped_qpos"] :],
+            "qvel": d.qvel,
+            "cinert": d.cinert.ravel(),
+            "cvel": d.cvel.ravel(),
+            "qfrc_actuator": d.qfrc_actuator,
+            "cfrc_ext": d.cfrc_ext.ravel(),
+            "gait_phase": np.array([np.sin(phase), np.cos(phase)]),
+        }
+        start = 0
+        for key, field in fields.items():
+            size = structure[key]
+            assert size in (0, field.size), (keyword, key)
+            np.testing.assert_array_equal(obs[start : start + size], field[:size], err_msg=f"{keyword}: {key}")
+            start += size
+        assert start == obs.shape[0], keyword
 
 
 def test_observation_keywords():

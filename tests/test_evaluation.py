@@ -298,8 +298,7 @@ def test_zero_policy_falls_and_has_no_cost_of_transport():
     assert summary["survival_rate"] == 0.0
     for episode in report.conditions[0].episodes:
         assert episode.steps < 100
-        if episode.distance <= 0.05:
-            assert episode.cost_of_transport is None
+        assert episode.distance <= 0.05 and episode.cost_of_transport is None  # a fall in place has no CoT
 
 
 class ForwardLaunch(gym.Wrapper):

@@ -12,7 +12,7 @@ import mo_gymnasium as mo_gym
 import mujoco
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -175,6 +175,10 @@ def model():
     com_height=st.floats(0.70, 0.86),
     swing_height=st.floats(0.0, 0.15),
 )
+# Most random draws are out of reach; these reachable gaits make sure the checks below run.
+@example(step_length=0.4, step_width=0.455, single=80, double=20, com_height=0.81, swing_height=0.1)  # the paper's
+@example(step_length=0.2, step_width=0.4, single=60, double=10, com_height=0.78, swing_height=0.05)
+@example(step_length=0.0, step_width=0.455, single=80, double=20, com_height=0.81, swing_height=0.1)  # in place
 def test_any_gait_is_valid_or_refused(model, step_length, step_width, single, double, com_height, swing_height):
     """Every gait either generates a reference within limits that the model reaches, or is refused."""
     gait = GaitParameters(
@@ -187,7 +191,8 @@ def test_any_gait_is_valid_or_refused(model, step_length, step_width, single, do
     )
     try:
         reference = generate_reference(model, robot.BIPED_SPEC, gait, 0.01, use_cache=False)
-    except IKError:
+    except IKError as error:
+        assert "reduce step_length, step_width or swing_height, or change com_height" in str(error)
         return  # refused with a clear error: acceptable, never a silently wrong reference
     data = mujoco.MjData(model)
     for k in range(0, len(reference), 25):

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from gymnasium.spaces import Box, Discrete
 
+from bh_dyn_env import robot
 from bh_dyn_env.envs import humanoid_model
 from bh_dyn_env.reference import BipedSpec, GaitParameters
 from bh_dyn_env.wrappers import ActionNoise, LIPMTrackingReward
@@ -227,16 +228,23 @@ def tracked_rollout(env: gym.Env, steps: int, seed: int = 0) -> list[tuple[float
     env.reset(seed=seed)
     out = []
     for _ in range(steps):
-        _, reward, _, _, info = env.step(rng.uniform(-0.4, 0.4, 17).astype(np.float32))
+        _, reward, _, _, info = env.step(rng.uniform(-0.4, 0.4, env.action_space.shape).astype(np.float32))
         out.append((reward, info))
     return out
 
 
-def test_tracking_term_equals_the_envs_own():
-    """On humanoid-lipm-v0 without its reference, the wrapper restores exactly its robustness term."""
-    own = tracked_rollout(gym.make("humanoid-lipm-v0"), 40)
-    base = gym.make("humanoid-lipm-v0", use_reference=False)
-    wrapped = tracked_rollout(LIPMTrackingReward(base, humanoid_model.BIPED_SPEC, humanoid_model.GAIT, home=None), 40)
+@pytest.mark.parametrize(
+    "env_id, spec, gait",
+    [
+        ("humanoid-lipm-v0", humanoid_model.BIPED_SPEC, humanoid_model.GAIT),
+        ("bh-dyn-v0", robot.BIPED_SPEC, None),  # tracks its 14 joints, passive knees too, not the IK's 12
+    ],
+)
+def test_tracking_term_equals_the_envs_own(env_id, spec, gait):
+    """On a package env without its reference, the wrapper restores exactly its robustness term."""
+    own = tracked_rollout(gym.make(env_id), 40)
+    base = gym.make(env_id, use_reference=False)
+    wrapped = tracked_rollout(LIPMTrackingReward(base, spec, gait, home=None), 40)
     for (own_reward, own_info), (reward, info) in zip(own, wrapped, strict=True):
         assert info["reward_robustness"] == pytest.approx(own_info["reward_robustness"], rel=1e-12, abs=1e-15)
         assert reward == pytest.approx(own_reward, rel=1e-12)
@@ -343,6 +351,11 @@ def test_tracking_wrapper_arguments_are_validated():
         LIPMTrackingReward(gym.make("Humanoid-v5"), spec, {"step_lenght": 0.3})
     with pytest.raises(ValueError, match="use_reference=False"):  # it would pay the term twice
         LIPMTrackingReward(gym.make("humanoid-lipm-v0"), humanoid_model.BIPED_SPEC, gait)
+    for joints in ("right_knee", [], [3]):
+        with pytest.raises(ValueError, match="joints must be a non-empty sequence of joint names"):
+            LIPMTrackingReward(gym.make("Humanoid-v5"), spec, gait, joints=joints)
+    with pytest.raises(ValueError, match="no_such_joint"):
+        LIPMTrackingReward(gym.make("Humanoid-v5"), spec, gait, joints=["no_such_joint"])
 
 
 def test_tracking_wrapper_takes_a_gait_dict():

@@ -9,10 +9,22 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict
 from pathlib import Path
+from typing import Any, Protocol
 
 import gymnasium as gym
 
-from harness.config import Args, ExperimentArgs, FrontConfig, parse, read_saved, save_chunks, saved_config_path, to_dict
+from harness.config import (
+    Args,
+    CAPQLConfig,
+    ExperimentArgs,
+    FrontConfig,
+    SACConfig,
+    parse,
+    read_saved,
+    save_chunks,
+    saved_config_path,
+    to_dict,
+)
 from harness.envs import make_env
 from harness.grid import run_grid
 from harness.pareto import check_cost, resolve_front
@@ -116,9 +128,20 @@ def experiment_from_args(
     )
 
 
-def sac_and_capql_arms(args: ExperimentArgs) -> dict[str, ArmSpec]:
+class SACvsCAPQLArgs(Protocol):
+    """What Exp. 3's and Exp. 4's arguments share beyond ExperimentArgs."""
+
+    env_id: str
+    mo_env_id: str
+    sac: SACConfig
+    capql: CAPQLConfig
+
+    def parsed_env_kwargs(self) -> dict[str, Any]: ...
+
+
+def sac_and_capql_arms(args: SACvsCAPQLArgs) -> dict[str, ArmSpec]:
     """SAC on ``args.env_id`` and CAPQL on its twin ``args.mo_env_id``, both evaluated on the twin's
-    vector objectives (Exp. 3 and 4); ``args`` has ``sac`` and ``capql`` configurations."""
+    vector objectives (Exp. 3 and 4)."""
     env_kwargs = args.parsed_env_kwargs()
     return {
         "sac": ArmSpec(

@@ -56,9 +56,18 @@ def run_grid(
 
 
 def _abandoned(experiment: Experiment, job: Job) -> dict[str, Any]:
+    """A run whose worker was abandoned: its last status if it had ended, else "abandoned" (its
+    status file still says "running"), with the steps of its last checkpoint."""
     arm = experiment.arm(job[0])
     status = read_json(experiment.run_dir(arm, job[1]) / "status.json") or {}
-    return {"run": experiment.run_name(arm, job[1]), "arm": job[0], "seed": job[1], "status": "abandoned", **status}
+    ended = status.get("status") in ("finished", "stopped", "failed")
+    return {
+        "run": experiment.run_name(arm, job[1]),
+        "arm": job[0],
+        "seed": job[1],
+        "status": status["status"] if ended else "abandoned",
+        "steps": status.get("steps", 0),
+    }
 
 
 def _ignore_sigint() -> None:

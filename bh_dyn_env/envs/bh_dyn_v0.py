@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 from typing import Literal
 
 import mujoco
@@ -220,11 +221,13 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
             "rgbd_tuple",
         ],
     }
-    # What a subclass on another biped changes: its names, gait, tracked joints, and the bodies
-    # and dofs whose cinert/cvel/cfrc_ext and qfrc_actuator rows are observed.
+    # What a subclass on another biped changes: its names, gait, tracked joints, the folder a
+    # bare xml_file names, and the bodies and dofs whose cinert/cvel/cfrc_ext and
+    # qfrc_actuator rows are observed.
     biped_spec: BipedSpec = robot.BIPED_SPEC
     default_gait: GaitParameters = GaitParameters()
     tracked_joints: tuple[str, ...] = robot.ACTUATED_JOINTS
+    xml_dir: Path = robot.XML_DIR
     _observed_bodies: slice = slice(None)
     _observed_dofs: slice = slice(None)
 
@@ -299,7 +302,6 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         self._use_reference = use_reference
         self.gait = as_gait(gait, self.default_gait)
         self._terminate_when_unhealthy = terminate_when_unhealthy
-        self._healthy_z_range = healthy_z_range
         self._min_z, self._max_z = healthy_z_range
         self._reset_noise_scale = reset_noise_scale
         self._exclude_current_positions_from_observation = exclude_current_positions_from_observation
@@ -314,7 +316,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
             kwargs["camera_name"] = "track"  # Gymnasium's default free camera would not follow
         MujocoEnv.__init__(
             self,
-            str(resolve_xml(xml_file, robot.XML_DIR)),  # a bare name is one of the package's files
+            str(resolve_xml(xml_file, self.xml_dir)),  # a bare name is one of the package's files
             frame_skip,
             observation_space=None,
             default_camera_config=default_camera_config,
@@ -423,7 +425,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
             # cfrc_ext is filled by the RNE post-constraint pass only (MuJoCo >= 2.0).
             mujoco.mj_rnePostConstraint(self.model, d)
         self._step_index += 1
-        if self._step_index >= self._tracker.length:
+        if self._step_index >= self._tracker.length:  # checked here: a call per step costs more than the test
             self._tracker.ensure(self._step_index)
 
         measured = self._tracker.measure()
@@ -432,12 +434,16 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         displacement = (com[0] - x_before, com[1] - y_before, com[2] - z_before)
         observation = self._get_obs()
         healthy = self.is_healthy
-        reward, reward_info = self._get_rew(displacement, measured, healthy)
+        tracking_error = self._tracker.errors(measured, self._step_index)
+        power = mechanical_power(self._qfrc_actuator, self._qvel)
+        reward, reward_info = self._get_rew(displacement, tracking_error, power, healthy)
         terminated = self._terminate_when_unhealthy and not healthy
         info = {
             **self._get_info(measured),
             "x_velocity": displacement[0] / self._dt,
             "y_velocity": displacement[1] / self._dt,
+            "tracking_error": tracking_error,
+            "mechanical_energy": power * self._dt,
             **reward_info,
         }
 
@@ -447,18 +453,15 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         return observation, reward, terminated, False, info
 
     def _get_rew(
-        self, displacement: tuple[float, float, float], measured: np.ndarray, healthy: bool
-    ) -> tuple[float, dict[str, float | np.ndarray]]:
-        dt = self._dt
+        self, displacement: tuple[float, float, float], tracking_error: np.ndarray, power: float, healthy: bool
+    ) -> tuple[float, dict[str, float]]:
         w_forward, w_survive, w_robust, w_com, w_feet, w_joint, w_ctrl = self._reward_weights
         dx, dy, dz = displacement
         fx, fy, fz = self._forward
-        forward_reward = w_forward * (dx * fx + dy * fy + dz * fz) / dt
+        forward_reward = w_forward * (dx * fx + dy * fy + dz * fz) / self._dt
         healthy_reward = w_survive if healthy else 0.0
-        tracking_error = self._tracker.errors(measured, self._step_index)
         com_error, feet_error, joint_error = tracking_error.tolist()
         robustness_reward = -0.5 * w_robust * (w_com * com_error + w_feet * feet_error + w_joint * joint_error)
-        power = mechanical_power(self._qfrc_actuator, self._qvel)
         efficiency = self._efficiency(dx, dy, power)
         ctrl_reward = -w_ctrl * float(self._ctrl.dot(self._ctrl))
         reward = forward_reward + healthy_reward + robustness_reward + efficiency + ctrl_reward
@@ -468,8 +471,6 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
             "reward_robustness": robustness_reward,
             "reward_efficiency": efficiency,
             "reward_ctrl": ctrl_reward,
-            "tracking_error": tracking_error,
-            "mechanical_energy": power * dt,
         }
         return reward, reward_info
 
@@ -479,7 +480,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
 
     @property
     def robot_weight(self) -> float:
-        """``M g`` of the model as it is now (N): the efficiency term's, from the model at reset."""
+        """``M g`` of the model as it is now (N); each reset hands it to the efficiency term."""
         return float(self.model.body_subtreemass[self._root] * np.linalg.norm(self.model.opt.gravity))
 
     def reset_model(self) -> np.ndarray:
@@ -526,10 +527,10 @@ def _check_arguments(arguments: dict) -> None:
     frame_skip = arguments["frame_skip"]
     if not (is_integer(frame_skip) and frame_skip >= 1):
         raise ValueError(f"frame_skip must be a positive integer, got {frame_skip!r}")
-    weights = ("forward_reward_weight", "healthy_reward", "robustness_reward_weight", "com_tracking_weight",
+    numbers = ("forward_reward_weight", "healthy_reward", "robustness_reward_weight", "com_tracking_weight",
                "feet_tracking_weight", "joint_tracking_weight", "efficiency_reward_weight", "ctrl_cost_weight",
                "reset_noise_scale")  # fmt: skip
-    for name in weights:
+    for name in numbers:
         value = arguments[name]
         if not is_finite_number(value):
             raise ValueError(f"{name} must be a finite number, got {value!r}")

@@ -9,7 +9,6 @@ import numpy as np
 from gymnasium import utils
 from gymnasium.envs.mujoco.humanoid_v5 import DEFAULT_CAMERA_CONFIG
 
-from bh_dyn_env._checks import resolve_xml
 from bh_dyn_env.envs import humanoid_model
 from bh_dyn_env.envs.bh_dyn_v0 import BHDynEnv
 from bh_dyn_env.reference import GaitParameters
@@ -173,6 +172,7 @@ class HumanoidLIPMEnv(BHDynEnv):
     biped_spec = humanoid_model.BIPED_SPEC
     default_gait = humanoid_model.GAIT
     tracked_joints = humanoid_model.LEG_JOINTS
+    xml_dir = humanoid_model.ASSETS_DIR  # a bare xml_file is one of Gymnasium's assets, as for Humanoid-v5
     # As Humanoid-v5 observes: no world body, no free-joint rows of qfrc_actuator.
     _observed_bodies = slice(1, None)
     _observed_dofs = slice(6, None)
@@ -206,7 +206,7 @@ class HumanoidLIPMEnv(BHDynEnv):
         **kwargs,
     ):
         super().__init__(
-            xml_file=str(resolve_xml(xml_file, humanoid_model.ASSETS_DIR)),
+            xml_file=xml_file,
             frame_skip=frame_skip,
             default_camera_config=default_camera_config,
             forward_reward_weight=forward_reward_weight,

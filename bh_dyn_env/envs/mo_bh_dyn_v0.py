@@ -36,7 +36,7 @@ class MOBHDynEnv(BHDynEnv, EzPickle):
     import bh_dyn_env  # noqa: F401
 
     env = mo_gym.make("mo-bh-dyn-v0")
-    LinearReward(env, weight=np.array([1.0, 1.0, 1.0]))
+    env = LinearReward(env, weight=np.array([1.0, 1.0, 1.0]))
     ```
 
     and weights on the simplex scale the three objectives while always counting a third of

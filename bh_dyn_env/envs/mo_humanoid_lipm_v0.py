@@ -36,7 +36,7 @@ class MOHumanoidLIPMEnv(HumanoidLIPMEnv, EzPickle):
     import bh_dyn_env  # noqa: F401
 
     env = mo_gym.make("mo-humanoid-lipm-v0")
-    LinearReward(env, weight=np.array([1.0, 1.0, 1.0]))
+    env = LinearReward(env, weight=np.array([1.0, 1.0, 1.0]))
     ```
 
     MO-Gymnasium's `mo-humanoid-v5` has other objectives (forward velocity and control cost)

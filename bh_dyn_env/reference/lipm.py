@@ -278,7 +278,7 @@ def plan_gait(
     forward = forward / np.linalg.norm(forward)
     left = np.cross([0.0, 0.0, 1.0], forward)
     to_local = np.stack([forward, left])  # rows: local x, local y in world coordinates
-    origin = np.asarray(home_feet, dtype=float).mean(axis=0)
+    origin = home_feet.mean(axis=0)
     feet0 = (home_feet - origin) @ to_local.T  # (2, 2) local xy of right, left
     com0 = (home_com - origin) @ to_local.T
     if feet0[LEFT, 1] <= feet0[RIGHT, 1]:

@@ -74,10 +74,10 @@ class ReferenceTracker:
         dt: float,
         home: np.ndarray | None = None,
     ):
+        self.joint_qpos = model.jnt_qposadr[name_ids(model, mujoco.mjtObj.mjOBJ_JOINT, joints)]  # before the IK
         self.reference: ReferenceTrajectory = generate_reference(model, spec, gait, dt, home=home)
         self._root = name_id(model, mujoco.mjtObj.mjOBJ_BODY, spec.root_body)
         self._feet = [FootFrame(model, name) for name in spec.feet]  # the IK's frames, so its targets apply
-        self.joint_qpos = model.jnt_qposadr[name_ids(model, mujoco.mjtObj.mjOBJ_JOINT, joints)]
         self.bind(data)
         n_joints = len(joints)
         # Sums squared errors into (CoM, feet, joints) in one product.
