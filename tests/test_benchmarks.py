@@ -237,6 +237,34 @@ def test_front_indicators_leave_dominated_points_out():
     assert result.expected_utility == pytest.approx((3 + 2 + 3) / 3)  # best of the two per weight, averaged
 
 
+@pytest.mark.parametrize("added", [3, 7])  # a buffer not yet full, and one that wrapped round
+def test_grown_replay_buffers_keep_every_transition_in_order(added):
+    """On a resume with more chunks the checkpoint's buffers get the new cap and keep what they held, oldest first."""
+    load_script("exp4_sac_vs_capql")
+    from gymnasium.spaces import Box
+    from harness.trainers import grow_capql_memory, grow_sb3_buffer
+    from morl_baselines.multi_policy.capql.capql import ReplayMemory
+    from stable_baselines3.common.buffers import ReplayBuffer
+
+    space = Box(-np.inf, np.inf, (2,))
+    buffer, memory = ReplayBuffer(5, space, Box(-1, 1, (1,)), device="cpu"), ReplayMemory(5)
+    for k in range(added):
+        obs = np.full((1, 2), float(k))
+        buffer.add(obs, obs + 0.5, np.zeros((1, 1)), np.array([k]), np.array([False]), [{}])
+        memory.push(obs[0], [0.0], [1.0], [k], obs[0] + 0.5, False)
+    grow_sb3_buffer(buffer, 12)
+    grow_capql_memory(memory, 12)
+    kept = list(range(max(0, added - 5), added))  # the five latest, or all
+    assert buffer.buffer_size == memory.capacity == 12 and buffer.pos == len(memory) == len(kept)
+    np.testing.assert_array_equal(buffer.observations[: len(kept), 0, 0], kept)
+    np.testing.assert_array_equal(buffer.next_observations[: len(kept), 0, 0], np.add(kept, 0.5))
+    np.testing.assert_array_equal(buffer.rewards[: len(kept), 0], kept)
+    assert [float(t[0][0]) for t in memory.buffer] == kept
+    buffer.add(np.full((1, 2), 99.0), np.zeros((1, 2)), np.zeros((1, 1)), np.array([99]), np.array([False]), [{}])
+    memory.push(np.full(2, 99.0), [0.0], [1.0], [99], np.zeros(2), False)
+    assert buffer.observations[len(kept), 0, 0] == 99 and memory.buffer[len(kept)][0][0] == 99  # appended after
+
+
 def test_smoke_tensorboard_has_the_panels(smoke_root):
     """TensorBoard holds the four panels and the reward terms, one event per logged row."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
@@ -362,6 +390,11 @@ def test_resume_with_more_chunks_is_remembered(smoke_root, tmp_path):
     assert json.loads((folder / "config.json").read_text())["args"]["budget"]["chunks"] == 3
     metrics = json.loads((folder / "metrics.json").read_text())
     assert metrics["steps_per_run"] == 3 * SMOKE_CHUNK
+    from stable_baselines3.common.save_util import load_from_pkl
+
+    for run in (folder / "runs").iterdir():  # the buffers grew with the budget: no transition was dropped
+        buffer = load_from_pkl(run / "checkpoint" / "replay_buffer.pkl")
+        assert buffer.buffer_size == 3 * SMOKE_CHUNK and buffer.full, run.name
     again = run_script("exp1_td3_action_noise", "--resume", str(folder))
     assert again.returncode == 0, again.stderr[-3000:]
     assert json.loads((folder / "metrics.json").read_text())["steps_per_run"] == 3 * SMOKE_CHUNK

@@ -159,6 +159,42 @@ def test_interrupted_and_killed_runs_resume_without_lost_or_duplicated_steps(tmp
     assert metrics["complete"] and metrics["arms"]["capql"]["seeds"]["0"]["steps"] == TOTAL
 
 
+class WritingProbe:
+    """A final evaluation that also writes a file into the run folder, and names it."""
+
+    outputs = ("probe.txt",)
+
+    def __call__(self, policy) -> dict[str, float]:
+        (policy.directory / "probe.txt").write_text(str(policy.steps))
+        return {"steps": policy.steps}
+
+
+def test_training_on_past_a_finish_removes_the_final_outputs(tmp_path):
+    """A finished run given more chunks drops its final.json and its evaluations' files; stopped, it reports none."""
+    sys.path.insert(0, str(BENCHMARKS))
+    try:
+        import exp2_sac_reference as exp2
+        from harness.config import parse
+        from harness.run import STOP_FILE, _Session, run_job
+
+        args = parse(exp2.Args, exp2.PRESETS, ["--preset", "smoke", "--seeds", "0", "--arms", "with_reference"])
+        base = dataclasses.replace(exp2.build(args, tmp_path / "experiment", 1), final_evaluations={"p": WritingProbe()})
+        first = dataclasses.replace(base, chunks=1)
+        assert run_job(first, "with_reference", 0)["status"] == "finished"
+        folder = first.run_dir(first.arms[0], 0)
+        assert (folder / "final.json").is_file() and (folder / "probe.txt").read_text() == "150"
+        longer = dataclasses.replace(base, chunks=3)
+        session = _Session(longer, longer.arms[0], 0)
+        (longer.directory / STOP_FILE).touch()  # the extension stops at its first step
+        try:
+            assert session.run() == "stopped"
+        finally:
+            session.close()
+    finally:
+        sys.path.remove(str(BENCHMARKS))
+    assert not (folder / "final.json").exists() and not (folder / "probe.txt").exists()
+
+
 def probe_evaluation(policy) -> dict[str, float]:
     """A final evaluation: the steps trained and the first action of the policy on a zero observation."""
     import numpy as np

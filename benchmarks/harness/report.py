@@ -29,7 +29,7 @@ import numpy as np
 from harness.envs import AVERAGED_INFO, DIAGNOSTIC_UNITS
 from harness.logger import EPISODES_CSV, EVALS_CSV, FRONTS_CSV, LOSSES_CSV, rows_of
 from harness.robustness import plot_robustness
-from harness.run import read_json
+from harness.run import FINAL, read_json
 from harness.spec import ArmSpec, Experiment
 
 PANELS = (
@@ -74,7 +74,7 @@ def load_run(experiment: Experiment, arm: ArmSpec, seed: int) -> RunData:
         evals=list(rows_of(folder / EVALS_CSV)),
         fronts=list(rows_of(folder / FRONTS_CSV)),
         timing=read_json(folder / "timing.json") or {},
-        final=read_json(folder / "final.json") or {},
+        final=read_json(folder / FINAL) or {},
     )
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from harness.run import read_json
 from harness.spec import Experiment, TrainedPolicy
 
-REPORT = "robustness.json"
+REPORT, PLOT = "robustness.json", "robustness.png"  # a run's
 
 
 @dataclass(frozen=True)
@@ -40,6 +40,7 @@ class RobustnessEvaluation:
     conditions: tuple[str, ...]
     episodes: int
     max_steps: int
+    outputs = (REPORT, PLOT)  # written into the run folder
 
     def __call__(self, policy: TrainedPolicy) -> dict[str, float]:
         from bh_dyn_env.evaluation import evaluate
@@ -57,7 +58,7 @@ class RobustnessEvaluation:
         )
         if policy.directory is not None:
             report.save_json(policy.directory / REPORT)
-            report.plot(policy.directory / "robustness.png")
+            report.plot(policy.directory / PLOT)
         return headline(report.to_dict()["conditions"])
 
 

@@ -29,6 +29,7 @@ from harness.spec import ArmSpec, Experiment, TrainedPolicy
 from harness.trainers import loss_names, make_trainer
 
 STOP_FILE = "STOP"
+FINAL = "final.json"  # the final evaluations' figures
 CHECKPOINT, CHECKPOINT_NEW, CHECKPOINT_OLD = "checkpoint", "checkpoint.tmp", "checkpoint.old"
 EVAL_SEED_OFFSET = 10_000  # evaluation episodes start from other states than training's
 PROGRESS_SECONDS = 1.0
@@ -165,6 +166,8 @@ class _Session:
 
     def run(self) -> str:
         """Train chunk by chunk; ``finished`` or ``stopped``."""
+        if self._state["steps"] < self._experiment.total_steps:
+            self._remove_final_outputs()
         while self._state["steps"] < self._experiment.total_steps:
             if not self._train_chunk():
                 self._write_status("stopped")
@@ -232,6 +235,13 @@ class _Session:
     def _wall_seconds(self) -> float:
         return self._earlier_wall + time.perf_counter() - self._started
 
+    def _remove_final_outputs(self) -> None:
+        """A finished run that trains on (its budget grown) outdates its final figures and reports:
+        they go, until it finishes again, so that a stop leaves none of the earlier policy's."""
+        evaluations = self._experiment.final_evaluations.values()
+        for name in [FINAL, *(name for evaluation in evaluations for name in getattr(evaluation, "outputs", ()))]:
+            (self._dir / name).unlink(missing_ok=True)
+
     def _final_evaluations(self) -> None:
         arm = self._arm
         dim = len(self._experiment.front.ref_point) if arm.multi_objective and self._experiment.front else None
@@ -242,7 +252,7 @@ class _Session:
         for name, evaluation in self._experiment.final_evaluations.items():
             # An undefined figure (a cost of transport without progress) is null: JSON has no NaN.
             results[name] = {key: _finite_or_none(value) for key, value in evaluation(policy).items()}
-        write_json(self._dir / "final.json", results)
+        write_json(self._dir / FINAL, results)
         self._final_seconds = time.perf_counter() - began
         self._state["wall_seconds"] = self._wall_seconds()
         self._write_timing()

@@ -111,6 +111,8 @@ class TrainedPolicy:
 # A final evaluation runs once per arm and seed after training and returns named metrics;
 # they are written to the run's final.json and averaged over seeds in metrics.json and the
 # summary table. Module-level functions (or instances of module-level classes) pickle to workers.
+# One that writes files into the run folder names them in an ``outputs`` attribute: a run that
+# trains on past its finish (more chunks on --resume) removes them with final.json.
 FinalEvaluation = Callable[[TrainedPolicy], Mapping[str, float]]
 
 

@@ -66,6 +66,36 @@ def capped_buffer(size: int, total_steps: int) -> int:
     return min(int(size), int(total_steps))
 
 
+def grow_sb3_buffer(buffer: Any, size: int) -> None:
+    """Give an SB3 replay buffer room for ``size`` transitions, keeping every one it holds.
+
+    A run resumed with more chunks has a larger cap (``capped_buffer``) than its checkpoint's
+    buffer; left as loaded, the buffer would drop transitions that a run of the new length keeps.
+    """
+    if buffer.buffer_size >= size:
+        return
+    if buffer.optimize_memory_usage:
+        raise ValueError("cannot grow a replay buffer with optimize_memory_usage: its next observations are shared")
+    count = buffer.buffer_size if buffer.full else buffer.pos
+    oldest_first = np.roll(np.arange(count), -buffer.pos) if buffer.full else np.arange(count)
+    for name in ("observations", "next_observations", "actions", "rewards", "dones", "timeouts"):
+        old = getattr(buffer, name)
+        grown = np.zeros((size, *old.shape[1:]), dtype=old.dtype)
+        grown[:count] = old[oldest_first]
+        setattr(buffer, name, grown)
+    buffer.buffer_size, buffer.pos, buffer.full = size, count, False
+
+
+def grow_capql_memory(memory: Any, size: int) -> None:
+    """Give CAPQL's replay memory (a list used as a ring) room for ``size`` transitions, oldest first,
+    as :func:`grow_sb3_buffer` does."""
+    if memory.capacity >= size:
+        return
+    if len(memory.buffer) == memory.capacity:
+        memory.buffer = memory.buffer[memory.position :] + memory.buffer[: memory.position]
+    memory.capacity, memory.position = size, len(memory.buffer)
+
+
 class SB3Trainer(Trainer):
     """Stable-Baselines3 SAC or TD3 with the arm's hyperparameters."""
 
@@ -108,9 +138,12 @@ class SB3Trainer(Trainer):
         return {}
 
     def load(self, directory: Path, state: Mapping[str, Any], seed: int) -> None:
+        size = self._model.buffer_size  # this run's cap, larger than the checkpoint's if chunks were added
         self._model = self._algorithm.load(directory / "model.zip", env=self._env, device="cpu")
         self._model.set_logger(_silent_logger())
         self._model.load_replay_buffer(directory / "replay_buffer.pkl")
+        grow_sb3_buffer(self._model.replay_buffer, size)
+        self._model.buffer_size = size
         self._model.set_random_seed(seed)
 
 
@@ -209,7 +242,9 @@ class CAPQLTrainer(Trainer):
         return {"global_step": self._agent.global_step, "num_episodes": self._agent.num_episodes}
 
     def load(self, directory: Path, state: Mapping[str, Any], seed: int) -> None:
+        size = self._agent.buffer_size  # this run's cap, larger than the checkpoint's if chunks were added
         self._agent.load(str(directory / "capql.tar"), load_replay_buffer=True)
+        grow_capql_memory(self._agent.replay_buffer, size)
         self._agent.global_step = int(state["global_step"])
         self._agent.num_episodes = int(state["num_episodes"])
         _seed_capql(self._env, seed)
