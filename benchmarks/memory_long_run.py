@@ -35,6 +35,17 @@ class Args:
     json_out: Path | None = None
     """Also write the readings to this JSON file."""
 
+    def __post_init__(self) -> None:
+        # Growth compares two readings or more, each after at least one step past the warm-up.
+        if self.samples < 2:
+            raise ValueError(f"samples must be at least 2, got {self.samples}")
+        if self.warmup < 0:
+            raise ValueError(f"warmup must be non-negative, got {self.warmup}")
+        if self.steps < self.warmup + self.samples:
+            raise ValueError(f"steps must be at least warmup + samples, {self.warmup + self.samples}, got {self.steps}")
+        if self.json_out is not None and not self.json_out.parent.is_dir():
+            raise ValueError(f"json_out: no folder {str(self.json_out.parent)!r} to write {self.json_out.name} into")
+
 
 def rss_mb() -> float:
     """Current resident set size (MB), from /proc."""

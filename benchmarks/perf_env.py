@@ -74,6 +74,13 @@ class Args:
         if self.quick:
             self.steps, self.repeats, self.vector_steps, self.sac_updates, self.subprocess_repeats = 200, 2, 100, 20, 1
             self.sac_rounds = 2
+        for name in ("steps", "repeats", "vector_steps", "sac_rounds", "subprocess_repeats"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)}")
+        if self.sac_updates < self.sac_rounds:
+            raise ValueError(f"sac_updates ({self.sac_updates}) must be at least sac_rounds ({self.sac_rounds})")
+        if self.json_out is not None and not self.json_out.parent.is_dir():
+            raise ValueError(f"json_out: no folder {str(self.json_out.parent)!r} to write {self.json_out.name} into")
 
 
 def summary(samples: list[float]) -> dict[str, float]:

@@ -105,7 +105,7 @@ def default_conditions(env_id: str = "bh-dyn-v0") -> tuple[Condition, ...]:
         Condition("actuator_noise_0.1", "actuator noise, 10% of the torque half-range", _action_noise(0.1)),
         Condition("obs_noise_0.05", "observation noise, std 0.05", lambda env: ObservationNoise(env, sigma=0.05)),
     )
-    if env_id not in ROUGH_SCENE_ENVS:
+    if env_id.split(":")[-1] not in ROUGH_SCENE_ENVS:  # "bh_dyn_env:bh-dyn-v0" too
         return conditions
     rough = Condition(
         "rough_0.03", "bumps up to 3 cm", lambda env: RoughTerrain(env, height=0.03), {"xml_file": "scene_rough.xml"}
@@ -491,7 +491,7 @@ def _load_sb3(path: str, algo: str) -> Any:
         raise ValueError(f"--algo {algo!r} is not a Stable-Baselines3 algorithm")
     try:
         return algorithm.load(path, device="cpu")
-    except (AttributeError, KeyError, TypeError) as error:  # SB3's errors for another algorithm's file
+    except (AttributeError, KeyError, TypeError, ValueError) as error:  # SB3's, for another file or algorithm
         raise ValueError(f"{path} is not a {algorithm.__name__} model (is --algo right?): {error}") from error
 
 
@@ -540,22 +540,30 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
     if args.policy in BASELINES:
         policy = BASELINES[args.policy]
     elif Path(args.policy).is_file():
-        policy = _load_sb3(args.policy, args.algo)
+        try:
+            policy = _load_sb3(args.policy, args.algo)
+        except ValueError as error:
+            parser.error(str(error))
     else:
         parser.error(f"--policy {args.policy!r} is neither a baseline ({', '.join(BASELINES)}) nor a file")
+    try:  # an unknown id or keyword, named here rather than in a traceback from gym.make
+        gym.make(args.env, **args.env_kwargs).close()
+    except (gym.error.Error, TypeError, ValueError) as error:
+        parser.error(f"cannot make --env {args.env!r} with --env-kwargs {json.dumps(args.env_kwargs)}: {error}")
     available = default_conditions(args.env)
     chosen = args.conditions or [c.name for c in available]
     unavailable = set(chosen) - {c.name for c in available}
     if unavailable:
         parser.error(f"--conditions {', '.join(sorted(unavailable))} not available for {args.env}")
     conditions = [c for c in available if c.name in chosen]
-    if args.out.exists() and not args.out.is_dir():  # found before the episodes run, not after
-        parser.error(f"--out {args.out} is a file, not a folder")
+    try:  # before the episodes run, not after
+        args.out.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError) as error:
+        parser.error(f"--out {args.out} cannot be a folder: {error}")
     try:
         report = evaluate(policy, args.env, conditions, range(args.seeds), args.max_steps, env_kwargs=args.env_kwargs)
-    except ValueError as error:  # a bad --env or --env-kwargs, named by evaluate or the environment
+    except ValueError as error:  # a keyword evaluate sets itself, or one a condition clashes with
         parser.error(str(error))
-    args.out.mkdir(parents=True, exist_ok=True)
     written = [report.save_json(args.out / "robustness.json")]
     print(report.table())
     try:

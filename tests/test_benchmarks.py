@@ -400,6 +400,24 @@ def test_resume_with_more_chunks_is_remembered(smoke_root, tmp_path):
     assert json.loads((folder / "metrics.json").read_text())["steps_per_run"] == 3 * SMOKE_CHUNK
 
 
+def test_an_experiment_in_use_is_not_resumed_twice(smoke_root, tmp_path, capsys):
+    """A --resume of a folder another live process runs is refused; a lock left by a killed process is taken over."""
+    module = load_script("exp2_sac_reference")
+    from harness.cli import LOCK_FILE, main
+
+    _, original = smoke("exp2_sac_reference", smoke_root)
+    folder = tmp_path / original.name
+    shutil.copytree(original, folder)
+    (folder / LOCK_FILE).write_text(str(os.getpid()))  # a live process
+    assert main(module.Args, module.PRESETS, module.build, ["--resume", str(folder)]) == 2
+    assert f"is in use by process {os.getpid()}" in capsys.readouterr().err
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()
+    (folder / LOCK_FILE).write_text(str(gone.pid))  # a process that has ended
+    assert main(module.Args, module.PRESETS, module.build, ["--resume", str(folder), "--no-progress"]) == 0
+    assert not (folder / LOCK_FILE).exists()
+
+
 def test_report_without_an_arms_timing(smoke_root, tmp_path):
     """An arm none of whose runs wrote timing.json (none started, or all failed early) still gets a report."""
     _, original = smoke("exp2_sac_reference", smoke_root)
@@ -436,6 +454,11 @@ def test_report_without_an_arms_timing(smoke_root, tmp_path):
         (["--resume", "/nonexistent/experiment"], "no experiment there"),
         (["--robustness.conditions", "earthquake"], "robustness.conditions: earthquake not available"),
         (["--robustness.episodes", "0"], "robustness.episodes must be a positive integer"),
+        # Accepted before: a run that never trains, a scalar learner on a vector reward, late failures.
+        (["--budget.chunks", "1", "--sac.learning-starts", "150"], "sac.learning_starts (150) is not below the run's"),
+        (["--env-id", "mo-bh-dyn-v0"], "'mo-bh-dyn-v0' is multi-objective"),
+        (["--seeds", "4294967296"], "seeds must be at most 2,147,483,647"),
+        (["--ray-address", "127.0.0.1:1"], "ray_address is for --backend ray"),
     ],
 )
 def test_bad_options_are_named(arguments, message, capsys, tmp_path):
@@ -449,6 +472,34 @@ def test_bad_options_are_named(arguments, message, capsys, tmp_path):
     assert status == 2
     assert message in capsys.readouterr().err
     assert not any(tmp_path.iterdir())
+
+
+def test_online_wandb_without_credentials_is_refused_up_front(capsys, tmp_path, monkeypatch):
+    """--wandb-mode online without a W&B key is named before the folder is made (every run failed after it)."""
+    module = load_script("exp4_sac_vs_capql")
+    from harness.cli import main
+
+    monkeypatch.delenv("WANDB_API_KEY", raising=False)
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))  # no ~/.netrc
+    monkeypatch.setenv("WANDB_CONFIG_DIR", str(tmp_path / "wandb-config"))
+    runs = tmp_path / "runs"
+    arguments = ["--preset", "smoke", "--output-dir", str(runs), "--wandb-mode", "online"]
+    assert main(module.Args, module.PRESETS, module.build, arguments) == 2
+    assert "wandb_mode online needs W&B credentials" in capsys.readouterr().err
+    assert not runs.exists()
+
+
+def test_an_output_dir_under_a_file_is_named(capsys, tmp_path):
+    """An --output-dir that is a file, or lies under one, is refused before anything is written."""
+    module = load_script("exp4_sac_vs_capql")
+    from harness.cli import main
+
+    (tmp_path / "afile").write_text("")
+    for output_dir in (tmp_path / "afile", tmp_path / "afile" / "sub"):
+        status = main(module.Args, module.PRESETS, module.build, ["--preset", "smoke", "--output-dir", str(output_dir)])
+        assert status == 2
+        assert f"{str(tmp_path / 'afile')!r} is a file" in capsys.readouterr().err
+    assert [p.name for p in tmp_path.iterdir()] == ["afile"]
 
 
 def test_resume_refuses_a_changed_configuration(smoke_root, capsys):

@@ -178,7 +178,8 @@ def test_training_on_past_a_finish_removes_the_final_outputs(tmp_path):
         from harness.run import STOP_FILE, _Session, run_job
 
         args = parse(exp2.Args, exp2.PRESETS, ["--preset", "smoke", "--seeds", "0", "--arms", "with_reference"])
-        base = dataclasses.replace(exp2.build(args, tmp_path / "experiment", 1), final_evaluations={"p": WritingProbe()})
+        built = exp2.build(args, tmp_path / "experiment", 1)
+        base = dataclasses.replace(built, final_evaluations={"p": WritingProbe()})
         first = dataclasses.replace(base, chunks=1)
         assert run_job(first, "with_reference", 0)["status"] == "finished"
         folder = first.run_dir(first.arms[0], 0)

@@ -345,6 +345,8 @@ def test_conditions_for_other_bipeds_skip_the_bh_rough_scene():
     assert names == {c.name for c in default_conditions("bh-dyn-v0")} - {"rough_0.03"}
     report = evaluate(BASELINES["zero"], env_id="humanoid-lipm-v0", seeds=(0,), max_steps=20)
     assert {c.name for c in report.conditions} == names
+    prefixed = {c.name for c in default_conditions("bh_dyn_env:bh-dyn-v0")}  # the form that imports the package
+    assert "rough_0.03" in prefixed and prefixed == {c.name for c in default_conditions("bh-dyn-v0")}
 
 
 def test_evaluate_argument_errors():
@@ -398,11 +400,28 @@ def test_evaluate_takes_a_condition_keyword_of_the_same_value():
 
 
 def test_evaluation_command_checks_the_output_folder_first(tmp_path, capsys):
-    """--out naming a file stops the command before any episode runs (it failed after them all)."""
+    """--out naming a file, or a folder under one, stops the command before any episode runs (not after them)."""
     (tmp_path / "results").write_text("taken")
+    for out in (tmp_path / "results", tmp_path / "results" / "sub"):
+        with pytest.raises(SystemExit) as stopped:
+            evaluation_main(["--out", str(out), "--seeds", "1", "--max-steps", "5"])
+        assert stopped.value.code == 2 and f"--out {out} cannot be a folder" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "arguments, message",
+    [
+        (["--env", "no-such-env-v0"], "cannot make --env 'no-such-env-v0'"),  # a NameNotFound traceback before
+        (["--env-kwargs", '{"foo": 1}'], "cannot make --env 'bh-dyn-v0' with --env-kwargs {\"foo\": 1}"),
+        (["--algo", "ppo2", "--policy", __file__], "--algo 'ppo2' is not a Stable-Baselines3 algorithm"),
+        (["--policy", __file__], "is not a SAC model"),  # not a zip file: SB3's ValueError traceback before
+    ],
+)
+def test_evaluation_command_names_bad_options(arguments, message, tmp_path, capsys):
+    """A bad environment, keyword, algorithm or model file ends with status 2 and a message, not a traceback."""
     with pytest.raises(SystemExit) as stopped:
-        evaluation_main(["--out", str(tmp_path / "results"), "--seeds", "1", "--max-steps", "5"])
-    assert stopped.value.code == 2 and "is a file, not a folder" in capsys.readouterr().err
+        evaluation_main([*arguments, "--seeds", "1", "--max-steps", "5", "--out", str(tmp_path)])
+    assert stopped.value.code == 2 and message in capsys.readouterr().err
 
 
 def test_evaluation_command(tmp_path):
@@ -445,14 +464,15 @@ def test_evaluation_command_env_kwargs(tmp_path, capsys):
         assert f"{option} must be a positive integer" in capsys.readouterr().err
 
 
-def test_evaluation_command_names_a_model_of_another_algorithm(tmp_path):
-    """A saved SAC model loaded with --algo td3 raises a ValueError that points at --algo."""
+def test_evaluation_command_names_a_model_of_another_algorithm(tmp_path, capsys):
+    """A saved SAC model loaded with --algo td3 ends with status 2 and a message that points at --algo."""
     from stable_baselines3 import SAC
 
     SAC("MlpPolicy", gym.make("bh-dyn-v0"), device="cpu").save(tmp_path / "sac.zip")
-    with pytest.raises(ValueError, match="--algo"):
+    with pytest.raises(SystemExit) as stopped:
         evaluation_main(["--policy", str(tmp_path / "sac.zip"), "--algo", "td3", "--seeds", "1", "--max-steps", "5",
                          "--out", str(tmp_path)])  # fmt: skip
+    assert stopped.value.code == 2 and "(is --algo right?)" in capsys.readouterr().err
 
 
 def test_evaluation_command_without_matplotlib(tmp_path, monkeypatch, capsys):

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -94,3 +96,23 @@ def test_action_noise_script_measures_the_applied_noise():
     line = next(line for line in result.stdout.splitlines() if line.startswith("bh-dyn-v0"))
     mean = float(line.rsplit("mean ", 1)[1])
     assert 0.9 < mean < 1.1
+
+
+@pytest.mark.parametrize(
+    "script, arguments, message",
+    [
+        ("memory_long_run.py", ["--steps", "5000"], "steps must be at least warmup + samples"),  # an IndexError
+        ("memory_long_run.py", ["--samples", "0"], "samples must be at least 2"),  # a ZeroDivisionError
+        ("memory_long_run.py", ["--json-out", "no/such/folder/m.json"], "json_out: no folder 'no/such/folder'"),
+        ("perf_env.py", ["--repeats", "0"], "repeats must be a positive integer"),  # a StatisticsError
+        ("perf_env.py", ["--sac-rounds", "0"], "sac_rounds must be a positive integer"),  # a ZeroDivisionError
+        ("perf_env.py", ["--steps", "0"], "steps must be a positive integer"),  # "not the same states"
+        ("perf_env.py", ["--json-out", "no/such/folder/p.json"], "json_out: no folder 'no/such/folder'"),
+    ],
+)
+def test_measurement_scripts_refuse_sizes_they_cannot_measure(script, arguments, message):
+    """Sizes that would fail after the whole measurement, or with another error, are named before it starts."""
+    result = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / script), *arguments], capture_output=True, text=True, cwd=ROOT
+    )
+    assert result.returncode != 0 and message in " ".join(result.stderr.split()), result.stderr[-2000:]

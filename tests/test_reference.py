@@ -293,11 +293,27 @@ def test_save_writes_the_named_file_and_load_names_a_foreign_one(reference, tmp_
     reference.save(path)
     assert path.is_file() and not (tmp_path / "walk.ref.npz").exists()
     np.testing.assert_array_equal(ReferenceTrajectory.load(path).qpos, reference.qpos)
+    assert [p.name for p in tmp_path.iterdir()] == ["walk.ref"]  # no partial file left beside it
     (tmp_path / "notes.txt").write_text("not an archive")
     np.savez(tmp_path / "other.npz", values=np.zeros(3))
-    for foreign in (tmp_path / "notes.txt", tmp_path / "other.npz"):
-        with pytest.raises(ValueError, match=f"{foreign.name} is not a trajectory"):
-            ReferenceTrajectory.load(foreign)
+    (tmp_path / "cut.npz").write_bytes(path.read_bytes()[:2000])  # an interrupted write: BadZipFile before
+    (tmp_path / "empty.npz").write_bytes(b"")  # EOFError before
+    for foreign in ("notes.txt", "other.npz", "cut.npz", "empty.npz"):
+        with pytest.raises(ValueError, match=f"{foreign} is not a trajectory"):
+            ReferenceTrajectory.load(tmp_path / foreign)
+
+
+def test_a_damaged_cache_file_warns_and_the_reference_is_solved(bh_model, reference, tmp_path, monkeypatch):
+    """A truncated shipped file (every make crashed on it) is named in a warning, and the IK solves the reference."""
+    from bh_dyn_env.reference import trajectory
+
+    damaged = tmp_path / f"{reference.key}.npz"
+    damaged.write_bytes(b"PK\x03\x04 truncated")
+    monkeypatch.setattr(trajectory, "_shipped", lambda: {reference.key: damaged})
+    monkeypatch.setattr(trajectory, "_memory", {})
+    with pytest.warns(UserWarning, match=f"{damaged.name} is not a trajectory.*--rebuild-cache"):
+        solved = generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(), DT)
+    np.testing.assert_allclose(solved.qpos, reference.qpos, atol=1e-9)
 
 
 def test_phase_durations_must_fit_the_sampling_period(bh_model):

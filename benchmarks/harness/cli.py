@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import inspect
 import json
+import os
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -32,6 +33,7 @@ from harness.report import write_report
 from harness.spec import ArmSpec, Experiment, FinalEvaluation
 
 Build = Callable[[Args, Path, int], Experiment]
+LOCK_FILE = "LOCK"  # holds the PID of the process running the experiment
 
 
 def main(args_type: type[Args], presets: Mapping[str, Args], build: Build, argv: Sequence[str] | None = None) -> int:
@@ -52,16 +54,55 @@ def main(args_type: type[Args], presets: Mapping[str, Args], build: Build, argv:
         return 2
     if args.resume is None:
         directory.mkdir(parents=True)
-        config = {"name": experiment.name, "stamp": stamp, "script": program, "args": to_dict(args)}
-        saved_config_path(directory).write_text(json.dumps(config, indent=2))
-    else:
-        save_chunks(directory, args.budget.chunks)  # a later plain --resume reports the extended runs
-    _announce(experiment, args)
-    results = run_grid(experiment, args.workers, args.backend, args.ray_address, args.progress)
-    report = write_report(experiment)
+    try:
+        lock = _lock(directory)
+    except ValueError as error:
+        print(f"{program}: error: {error}", file=sys.stderr)
+        return 2
+    try:
+        if args.resume is None:
+            config = {"name": experiment.name, "stamp": stamp, "script": program, "args": to_dict(args)}
+            saved_config_path(directory).write_text(json.dumps(config, indent=2))
+        else:
+            save_chunks(directory, args.budget.chunks)  # a later plain --resume reports the extended runs
+        _announce(experiment, args)
+        results = run_grid(experiment, args.workers, args.backend, args.ray_address, args.progress)
+        report = write_report(experiment)
+    finally:
+        lock.unlink(missing_ok=True)
     print("\n" + report.table + "\n")
     print("Results: " + ", ".join(str(path) for path in report.files))
     return _conclude(experiment, results, sys.argv[0])
+
+
+def _lock(directory: Path) -> Path:
+    """Claim the experiment folder for this process: two processes training the same runs would
+    overwrite each other's checkpoints and logs. A lock whose process has gone is taken over."""
+    path = directory / LOCK_FILE
+    for _ in range(2):
+        try:
+            with open(path, "x") as file:
+                file.write(str(os.getpid()))
+            return path
+        except FileExistsError:
+            owner = path.read_text().strip()
+            if owner.isdigit() and _alive(int(owner)):
+                raise ValueError(
+                    f"{directory} is in use by process {owner} (its {LOCK_FILE} file): stop it, or wait "
+                    f"for it to end, before resuming; delete {LOCK_FILE} if no process runs the experiment"
+                ) from None
+            path.unlink(missing_ok=True)  # left by a process that was killed
+    raise ValueError(f"cannot claim {path}: another process takes it at the same time")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
 
 
 def _experiment_folder(args: ExperimentArgs) -> tuple[Path, int]:
@@ -182,9 +223,21 @@ def _reward_dim(env_id: str | None, env_kwargs: Mapping[str, object]) -> int:
 
 
 def check_experiment(experiment: Experiment) -> None:
-    """Make every arm's environments once, so that a bad id, option or wrapper fails here, named."""
+    """Make every arm's environments once, so that a bad id, option or wrapper fails here, named;
+    and refuse an arm whose learning would never start within the budget."""
     for arm in experiment.arms:
+        starts = arm.hyperparameters.get("learning_starts", 0)
+        if starts >= experiment.total_steps:
+            raise ValueError(
+                f"arm {arm.name}: {arm.algo}.learning_starts ({starts:,}) is not below the run's "
+                f"{experiment.total_steps:,} steps (budget.chunks x budget.chunk_steps): it would never train"
+            )
         train = _made(arm, vector=False)
+        if not arm.multi_objective and hasattr(train.unwrapped, "reward_space"):
+            raise ValueError(
+                f"arm {arm.name}: {arm.env_id!r} is multi-objective (its unwrapped env declares a reward_space), "
+                f"but {arm.algo.upper()} learns from a scalar reward: give its single-objective twin"
+            )
         if experiment.evaluates_front(arm):
             evaluation = _made(arm, vector=True)
             if evaluation.observation_space != train.observation_space:

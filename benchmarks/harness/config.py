@@ -30,6 +30,9 @@ Preset = Literal["smoke", "short", "paper"]
 # 10,000 would leave 20,000 to learn from; the paper preset keeps 10,000.
 SHORT_LEARNING_STARTS = 2_000
 Args = TypeVar("Args", bound="ExperimentArgs")
+# Runs reseed NumPy with seed + steps on resume, and evaluations with seed + an offset: half of
+# NumPy's 2**32 seeds leaves room for both.
+MAX_SEED = 2**31 - 1
 
 # Options that change how a run executes or is reported, not what it computes: --resume may change them.
 EXECUTION_FIELDS = frozenset(
@@ -309,6 +312,12 @@ class ExperimentArgs:
             raise ValueError("seeds must name at least one seed")
         if len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
             raise ValueError(f"seeds must be distinct non-negative integers, got {self.seeds}")
+        if max(self.seeds) > MAX_SEED:
+            raise ValueError(f"seeds must be at most {MAX_SEED:,}: NumPy's seeds end at 2**32, and runs add steps")
+        if self.resume is None:
+            _check_output_dir(self.output_dir)
+        if self.ray_address is not None and self.backend != "ray":
+            raise ValueError(f"ray_address is for --backend ray, but the backend is {self.backend!r}")
         if not self.arms or len(set(self.arms)) != len(self.arms):
             raise ValueError(f"arms must name distinct arms, got {self.arms}")
         if not self.exp_name or any(c in self.exp_name for c in "/\\ "):
@@ -322,6 +331,11 @@ class ExperimentArgs:
             raise ValueError(f"plot_points must be at least 2, got {self.plot_points}")
         self.parsed_env_kwargs()
         self.budget.check()
+        if self.wandb_mode == "online" and not _wandb_credentials():
+            raise ValueError(
+                "wandb_mode online needs W&B credentials (wandb login, or WANDB_API_KEY); "
+                "--wandb-mode offline needs none, and wandb sync uploads later"
+            )
 
     def parsed_env_kwargs(self) -> dict[str, Any]:
         """``env_kwargs`` as a dict; a ValueError if it is not a JSON object."""
@@ -379,6 +393,20 @@ def load_saved(args_type: type[Args], directory: Path, script: str | None = None
     if script is not None and saved["script"] != script:
         raise ValueError(f"--resume {directory}: an experiment of {saved['script']}, not of {script}")
     return from_dict(args_type, saved["args"])
+
+
+def _wandb_credentials() -> bool:
+    """Whether W&B has an API key (from ``wandb login`` or the environment), asked without a prompt or network."""
+    import wandb
+
+    return bool(wandb.login(prompt=False, verify=False))
+
+
+def _check_output_dir(path: Path) -> None:
+    """Refuse an output folder that is, or lies under, a file: the experiment's folder could not be made."""
+    existing = next(p for p in (path, *path.absolute().parents) if p.exists())
+    if not existing.is_dir():
+        raise ValueError(f"output_dir {str(path)!r} cannot be a folder: {str(existing)!r} is a file")
 
 
 def save_chunks(directory: Path, chunks: int) -> None:

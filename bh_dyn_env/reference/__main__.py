@@ -17,21 +17,26 @@ from bh_dyn_env.reference.trajectory import CACHE_DIR, generate_reference
 
 
 def rebuild_cache() -> list[str]:
-    """Regenerate the cache files of all registered environments; returns their names."""
+    """Regenerate the cache files of all registered environments; returns their names.
+
+    Each file is replaced whole, and stale files go only once every new one is written, so an
+    interrupted rebuild leaves a cache that loads.
+    """
     CACHE_DIR.mkdir(exist_ok=True)
-    for stale in CACHE_DIR.glob("*.npz"):
-        stale.unlink()
     written = []
     for env_id in bh_dyn_env.ENV_IDS:
         env = gym.make(env_id, disable_env_checker=True).unwrapped
         start = time.perf_counter()
         reference = generate_reference(env.model, env.biped_spec, env.gait, env.dt, use_cache=False)
-        path = CACHE_DIR / f"{reference.key}.npz"
-        if not path.exists():
-            reference.save(path)
-            written.append(path.name)
-        print(f"{env_id}: {path.name} ({len(reference)} samples, {time.perf_counter() - start:.3f} s)")
+        name = f"{reference.key}.npz"
+        if name not in written:  # twin ids share their reference
+            reference.save(CACHE_DIR / name)
+            written.append(name)
+        print(f"{env_id}: {name} ({len(reference)} samples, {time.perf_counter() - start:.3f} s)")
         env.close()
+    for stale in CACHE_DIR.glob("*.npz"):
+        if stale.name not in written:
+            stale.unlink()
     return written
 
 

@@ -11,6 +11,9 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import os
+import warnings
+import zipfile
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -27,6 +30,7 @@ __all__ = ["ReferenceTrajectory", "generate_reference", "home_qpos", "model_fing
 # Bump when the generated numbers change for the same model and parameters.
 FORMAT_VERSION = 2
 CACHE_DIR = Path(__file__).parent / "cache"
+REBUILD_COMMAND = "python -m bh_dyn_env.reference --rebuild-cache"
 # Soles within this distance (m) of their targets, and the CoM likewise.
 IK_TOLERANCE = 1e-6
 
@@ -100,11 +104,18 @@ class ReferenceTrajectory:
         return 2 * np.pi * (((np.asarray(k) - self.periodic_start) % self.period) / self.period)
 
     def save(self, path: str | Path) -> None:
-        """Write the trajectory to ``path``, as it is named (an ``.npz`` archive; no suffix is added)."""
+        """Write the trajectory to ``path``, as it is named (an ``.npz`` archive; no suffix is added).
+
+        The archive is written beside ``path`` and then renamed onto it, so an interrupted save
+        never leaves a half-written file under the name.
+        """
         meta = {"dt": self.dt, "periodic_start": self.periodic_start, "period": self.period,
                 "root_qpos": self.root_qpos, "key": self.key}  # fmt: skip
-        with open(path, "wb") as file:  # given a file, NumPy does not append ".npz" to the name
+        path = Path(path)
+        partial = path.with_name(f".{path.name}.partial")
+        with open(partial, "wb") as file:  # given a file, NumPy does not append ".npz" to the name
             np.savez_compressed(file, meta=json.dumps(meta), **{name: getattr(self, name) for name in _ARRAYS})
+        os.replace(partial, path)
 
     @classmethod
     def load(cls, path: str | Path) -> ReferenceTrajectory:
@@ -117,7 +128,8 @@ class ReferenceTrajectory:
             with np.load(path) as archive:
                 meta = json.loads(str(archive["meta"]))
                 return cls(**meta, **{name: archive[name] for name in _ARRAYS})
-        except (KeyError, TypeError, ValueError) as error:  # NumPy calls a non-archive "pickled data"
+        # NumPy calls a non-archive "pickled data"; a truncated archive raises BadZipFile or EOFError.
+        except (KeyError, TypeError, ValueError, EOFError, zipfile.BadZipFile) as error:
             raise ValueError(f"{path} is not a trajectory written by ReferenceTrajectory.save ({error})") from error
 
 
@@ -217,7 +229,13 @@ def _cached(key: str) -> ReferenceTrajectory | None:
     if key in _memory:
         return _memory[key]
     path = _shipped().get(key)
-    return _remember(ReferenceTrajectory.load(path)) if path else None
+    if path is None:
+        return None
+    try:
+        return _remember(ReferenceTrajectory.load(path))
+    except ValueError as error:  # a damaged file: the reference is solved instead, as without a cache
+        warnings.warn(f"{error}; solving the reference instead. Rebuild the cache with {REBUILD_COMMAND}", stacklevel=2)
+        return None
 
 
 @lru_cache(maxsize=1)
