@@ -343,7 +343,8 @@ def test_conditions_for_other_bipeds_skip_the_bh_rough_scene():
     """The humanoid gets every condition but rough ground, whose scene exists for the BH only."""
     names = {c.name for c in default_conditions("humanoid-lipm-v0")}
     assert names == {c.name for c in default_conditions("bh-dyn-v0")} - {"rough_0.03"}
-    report = evaluate(BASELINES["zero"], env_id="humanoid-lipm-v0", seeds=(0,), max_steps=20)
+    with pytest.warns(UserWarning, match="kicks every 133 steps, but max_steps=20"):  # 2 s of 0.015 s steps
+        report = evaluate(BASELINES["zero"], env_id="humanoid-lipm-v0", seeds=(0,), max_steps=20)
     assert {c.name for c in report.conditions} == names
     prefixed = {c.name for c in default_conditions("bh_dyn_env:bh-dyn-v0")}  # the form that imports the package
     assert "rough_0.03" in prefixed and prefixed == {c.name for c in default_conditions("bh-dyn-v0")}
