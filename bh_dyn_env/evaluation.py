@@ -556,13 +556,17 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
     if unavailable:
         parser.error(f"--conditions {', '.join(sorted(unavailable))} not available for {args.env}")
     conditions = [c for c in available if c.name in chosen]
+    try:  # keywords evaluate sets itself, or one a condition clashes with: named before --out is made
+        check_setup(conditions, args.env_kwargs)
+    except ValueError as error:
+        parser.error(str(error))
     try:  # before the episodes run, not after
         args.out.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError) as error:
         parser.error(f"--out {args.out} cannot be a folder: {error}")
     try:
         report = evaluate(policy, args.env, conditions, range(args.seeds), args.max_steps, env_kwargs=args.env_kwargs)
-    except ValueError as error:  # a keyword evaluate sets itself, or one a condition clashes with
+    except ValueError as error:  # anything else evaluate refuses
         parser.error(str(error))
     written = [report.save_json(args.out / "robustness.json")]
     print(report.table())

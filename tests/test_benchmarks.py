@@ -401,21 +401,30 @@ def test_resume_with_more_chunks_is_remembered(smoke_root, tmp_path):
 
 
 def test_an_experiment_in_use_is_not_resumed_twice(smoke_root, tmp_path, capsys):
-    """A --resume of a folder another live process runs is refused; a lock left by a killed process is taken over."""
+    """A --resume of a folder another live process runs is refused; once that process is gone, however, it resumes."""
     module = load_script("exp2_sac_reference")
     from harness.cli import LOCK_FILE, main
 
     _, original = smoke("exp2_sac_reference", smoke_root)
     folder = tmp_path / original.name
     shutil.copytree(original, folder)
-    (folder / LOCK_FILE).write_text(str(os.getpid()))  # a live process
-    assert main(module.Args, module.PRESETS, module.build, ["--resume", str(folder)]) == 2
-    assert f"is in use by process {os.getpid()}" in capsys.readouterr().err
-    gone = subprocess.Popen([sys.executable, "-c", "pass"])
-    gone.wait()
-    (folder / LOCK_FILE).write_text(str(gone.pid))  # a process that has ended
+    holder = (  # another process running the experiment: it holds the lock, as the script does
+        "import fcntl, sys, time\n"
+        f"lock = open({str(folder / LOCK_FILE)!r}, 'a+')\n"
+        "fcntl.flock(lock, fcntl.LOCK_EX)\n"
+        "lock.truncate(0); lock.write('4242'); lock.flush()\n"
+        "print('locked', flush=True)\n"
+        "time.sleep(60)\n"
+    )
+    other = subprocess.Popen([sys.executable, "-c", holder], stdout=subprocess.PIPE, text=True)
+    try:
+        assert other.stdout.readline().strip() == "locked"
+        assert main(module.Args, module.PRESETS, module.build, ["--resume", str(folder)]) == 2
+        assert "is in use by process 4242" in capsys.readouterr().err
+    finally:
+        other.kill()  # as a SIGKILL would end a run: the system releases its lock
+        other.wait()
     assert main(module.Args, module.PRESETS, module.build, ["--resume", str(folder), "--no-progress"]) == 0
-    assert not (folder / LOCK_FILE).exists()
 
 
 def test_report_without_an_arms_timing(smoke_root, tmp_path):
@@ -480,12 +489,16 @@ def test_online_wandb_without_credentials_is_refused_up_front(capsys, tmp_path, 
     from harness.cli import main
 
     monkeypatch.delenv("WANDB_API_KEY", raising=False)
+    monkeypatch.delenv("NETRC", raising=False)  # W&B reads a key from the netrc it names
     monkeypatch.setenv("HOME", str(tmp_path / "home"))  # no ~/.netrc
     monkeypatch.setenv("WANDB_CONFIG_DIR", str(tmp_path / "wandb-config"))
     runs = tmp_path / "runs"
     arguments = ["--preset", "smoke", "--output-dir", str(runs), "--wandb-mode", "online"]
     assert main(module.Args, module.PRESETS, module.build, arguments) == 2
     assert "wandb_mode online needs W&B credentials" in capsys.readouterr().err
+    monkeypatch.setenv("WANDB_API_KEY", "short")  # W&B's own AuthenticationError, a traceback before
+    assert main(module.Args, module.PRESETS, module.build, arguments) == 2
+    assert "W&B refuses the credentials it finds" in capsys.readouterr().err
     assert not runs.exists()
 
 

@@ -175,6 +175,7 @@ def test_training_on_past_a_finish_removes_the_final_outputs(tmp_path):
     try:
         import exp2_sac_reference as exp2
         from harness.config import parse
+        from harness.report import write_report
         from harness.run import STOP_FILE, _Session, run_job
 
         args = parse(exp2.Args, exp2.PRESETS, ["--preset", "smoke", "--seeds", "0", "--arms", "with_reference"])
@@ -191,9 +192,13 @@ def test_training_on_past_a_finish_removes_the_final_outputs(tmp_path):
             assert session.run() == "stopped"
         finally:
             session.close()
+        earlier_plot = longer.directory / "robustness.png"  # of the runs' earlier robustness reports
+        earlier_plot.write_bytes(b"\x89PNG")
+        write_report(longer)
     finally:
         sys.path.remove(str(BENCHMARKS))
     assert not (folder / "final.json").exists() and not (folder / "probe.txt").exists()
+    assert not earlier_plot.exists()  # no run has a report now, so neither has the experiment
 
 
 def probe_evaluation(policy) -> dict[str, float]:
@@ -236,7 +241,8 @@ def test_final_evaluations_plug_in(tmp_path):
         (None, "abandoned"),  # never started
         ({"status": "running", "steps": 300}, "abandoned"),  # killed mid-chunk: its file still says running
         ({"status": "stopped", "steps": 300}, "stopped"),
-        ({"status": "finished", "steps": 600}, "finished"),
+        ({"status": "finished", "steps": 300}, "finished"),  # the smoke preset's budget
+        ({"status": "finished", "steps": 150}, "abandoned"),  # finished a smaller budget, not yet started on this one
     ],
 )
 def test_abandoned_runs_say_so(tmp_path, written, reported):

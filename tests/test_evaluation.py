@@ -416,13 +416,16 @@ def test_evaluation_command_checks_the_output_folder_first(tmp_path, capsys):
         (["--env-kwargs", '{"foo": 1}'], "cannot make --env 'bh-dyn-v0' with --env-kwargs {\"foo\": 1}"),
         (["--algo", "ppo2", "--policy", __file__], "--algo 'ppo2' is not a Stable-Baselines3 algorithm"),
         (["--policy", __file__], "is not a SAC model"),  # not a zip file: SB3's ValueError traceback before
+        (["--env-kwargs", '{"max_episode_steps": 5}'], "must not set max_episode_steps"),
     ],
 )
 def test_evaluation_command_names_bad_options(arguments, message, tmp_path, capsys):
-    """A bad environment, keyword, algorithm or model file ends with status 2 and a message, not a traceback."""
+    """A bad environment, keyword, algorithm or model file ends with status 2 and a message, not a traceback,
+    before --out is made."""
     with pytest.raises(SystemExit) as stopped:
-        evaluation_main([*arguments, "--seeds", "1", "--max-steps", "5", "--out", str(tmp_path)])
+        evaluation_main([*arguments, "--seeds", "1", "--max-steps", "5", "--out", str(tmp_path / "out")])
     assert stopped.value.code == 2 and message in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
 
 
 def test_evaluation_command(tmp_path):

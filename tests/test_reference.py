@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import struct
+import zipfile
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -287,6 +290,17 @@ def test_bad_ik_settings_raise(bh_model, setting, message):
         WholeBodyIK(bh_model, robot.BIPED_SPEC, **setting)
 
 
+def with_invalid_deflate(path: Path, member: str) -> bytes:
+    """The bytes of the archive at ``path`` with ``member``'s compressed stream starting with an invalid block."""
+    data = bytearray(path.read_bytes())
+    with zipfile.ZipFile(path) as archive:
+        offset = archive.getinfo(member).header_offset
+    name_length, extra_length = struct.unpack("<HH", data[offset + 26 : offset + 30])  # the local file header
+    start = offset + 30 + name_length + extra_length
+    data[start : start + 4] = b"\xff\xff\xff\xff"
+    return bytes(data)
+
+
 def test_save_writes_the_named_file_and_load_names_a_foreign_one(reference, tmp_path):
     """save writes the path it is given (NumPy would append .npz); load refuses other files by name."""
     path = tmp_path / "walk.ref"
@@ -298,7 +312,8 @@ def test_save_writes_the_named_file_and_load_names_a_foreign_one(reference, tmp_
     np.savez(tmp_path / "other.npz", values=np.zeros(3))
     (tmp_path / "cut.npz").write_bytes(path.read_bytes()[:2000])  # an interrupted write: BadZipFile before
     (tmp_path / "empty.npz").write_bytes(b"")  # EOFError before
-    for foreign in ("notes.txt", "other.npz", "cut.npz", "empty.npz"):
+    (tmp_path / "flipped.npz").write_bytes(with_invalid_deflate(path, "qpos.npy"))  # zlib.error before
+    for foreign in ("notes.txt", "other.npz", "cut.npz", "empty.npz", "flipped.npz"):
         with pytest.raises(ValueError, match=f"{foreign} is not a trajectory"):
             ReferenceTrajectory.load(tmp_path / foreign)
 

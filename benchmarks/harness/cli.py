@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import fcntl
 import inspect
 import json
 import os
@@ -10,7 +11,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any, Protocol
+from typing import IO, Any, Protocol
 
 import gymnasium as gym
 
@@ -33,7 +34,7 @@ from harness.report import write_report
 from harness.spec import ArmSpec, Experiment, FinalEvaluation
 
 Build = Callable[[Args, Path, int], Experiment]
-LOCK_FILE = "LOCK"  # holds the PID of the process running the experiment
+LOCK_FILE = "LOCK"  # locked by the process running the experiment, and naming its PID
 
 
 def main(args_type: type[Args], presets: Mapping[str, Args], build: Build, argv: Sequence[str] | None = None) -> int:
@@ -59,7 +60,7 @@ def main(args_type: type[Args], presets: Mapping[str, Args], build: Build, argv:
     except ValueError as error:
         print(f"{program}: error: {error}", file=sys.stderr)
         return 2
-    try:
+    with lock:
         if args.resume is None:
             config = {"name": experiment.name, "stamp": stamp, "script": program, "args": to_dict(args)}
             saved_config_path(directory).write_text(json.dumps(config, indent=2))
@@ -68,41 +69,30 @@ def main(args_type: type[Args], presets: Mapping[str, Args], build: Build, argv:
         _announce(experiment, args)
         results = run_grid(experiment, args.workers, args.backend, args.ray_address, args.progress)
         report = write_report(experiment)
-    finally:
-        lock.unlink(missing_ok=True)
     print("\n" + report.table + "\n")
     print("Results: " + ", ".join(str(path) for path in report.files))
     return _conclude(experiment, results, sys.argv[0])
 
 
-def _lock(directory: Path) -> Path:
+def _lock(directory: Path) -> IO[str]:
     """Claim the experiment folder for this process: two processes training the same runs would
-    overwrite each other's checkpoints and logs. A lock whose process has gone is taken over."""
-    path = directory / LOCK_FILE
-    for _ in range(2):
-        try:
-            with open(path, "x") as file:
-                file.write(str(os.getpid()))
-            return path
-        except FileExistsError:
-            owner = path.read_text().strip()
-            if owner.isdigit() and _alive(int(owner)):
-                raise ValueError(
-                    f"{directory} is in use by process {owner} (its {LOCK_FILE} file): stop it, or wait "
-                    f"for it to end, before resuming; delete {LOCK_FILE} if no process runs the experiment"
-                ) from None
-            path.unlink(missing_ok=True)  # left by a process that was killed
-    raise ValueError(f"cannot claim {path}: another process takes it at the same time")
-
-
-def _alive(pid: int) -> bool:
+    overwrite each other's checkpoints and logs. The claim is a lock on the folder's LOCK file,
+    which the system releases when the process ends, however it ends; the file names the PID."""
+    file = open(directory / LOCK_FILE, "a+")  # noqa: SIM115  (held open for the whole experiment)
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # another user's process
-        return True
-    return True
+        fcntl.flock(file, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        file.seek(0)
+        owner = file.read().strip() or "?"
+        file.close()
+        raise ValueError(
+            f"{directory} is in use by process {owner} (it holds the folder's {LOCK_FILE}): "
+            "stop it, or wait for it to end, before resuming"
+        ) from None
+    file.truncate(0)
+    file.write(f"{os.getpid()}\n")
+    file.flush()
+    return file
 
 
 def _experiment_folder(args: ExperimentArgs) -> tuple[Path, int]:

@@ -316,7 +316,8 @@ class ExperimentArgs:
             raise ValueError(f"seeds must be at most {MAX_SEED:,}: NumPy's seeds end at 2**32, and runs add steps")
         if self.resume is None:
             _check_output_dir(self.output_dir)
-        if self.ray_address is not None and self.backend != "ray":
+        if self.resume is None and self.ray_address is not None and self.backend != "ray":
+            # (a resume may leave the Ray cluster it was saved with for local workers)
             raise ValueError(f"ray_address is for --backend ray, but the backend is {self.backend!r}")
         if not self.arms or len(set(self.arms)) != len(self.arms):
             raise ValueError(f"arms must name distinct arms, got {self.arms}")
@@ -399,7 +400,10 @@ def _wandb_credentials() -> bool:
     """Whether W&B has an API key (from ``wandb login`` or the environment), asked without a prompt or network."""
     import wandb
 
-    return bool(wandb.login(prompt=False, verify=False))
+    try:
+        return bool(wandb.login(prompt=False, verify=False))
+    except wandb.errors.Error as error:  # e.g. a WANDB_API_KEY of the wrong form
+        raise ValueError(f"wandb_mode online: W&B refuses the credentials it finds: {error}") from None
 
 
 def _check_output_dir(path: Path) -> None:

@@ -60,7 +60,8 @@ def _abandoned(experiment: Experiment, job: Job) -> dict[str, Any]:
     status file still says "running"), with the steps of its last checkpoint."""
     arm = experiment.arm(job[0])
     status = read_json(experiment.run_dir(arm, job[1]) / "status.json") or {}
-    ended = status.get("status") in ("finished", "stopped", "failed")
+    finished = status.get("status") == "finished" and status.get("steps") == experiment.total_steps
+    ended = finished or status.get("status") in ("stopped", "failed")  # "finished" short of a grown budget is not
     return {
         "run": experiment.run_name(arm, job[1]),
         "arm": job[0],

@@ -104,13 +104,16 @@ PANELS = (
 
 
 def plot_robustness(experiment: Experiment, pyplot: Any) -> Path | None:
-    """Arms side by side per condition, mean over seeds with min-max bars; None if no run has a report."""
+    """Arms side by side per condition, mean over seeds with min-max bars; None if no run has a
+    report (and an earlier plot, of runs since trained on, is removed)."""
     reports = {
         arm.name: [read_json(experiment.run_dir(arm, seed) / REPORT) for seed in experiment.seeds]
         for arm in experiment.arms
     }
     reports = {name: [r for r in runs if r is not None] for name, runs in reports.items()}
+    path = experiment.directory / PLOT
     if not any(reports.values()):
+        path.unlink(missing_ok=True)
         return None
     conditions = _condition_names(reports)
     fig, axes = pyplot.subplots(1, len(PANELS), figsize=(5 * len(PANELS), 4.5), constrained_layout=True)
@@ -133,7 +136,6 @@ def plot_robustness(experiment: Experiment, pyplot: Any) -> Path | None:
         f"{experiment.title}: final policies under perturbations ({experiment.preset} preset); "
         "mean over seeds, bars from the lowest seed to the highest"
     )
-    path = experiment.directory / "robustness.png"
     fig.savefig(path, dpi=100)
     pyplot.close(fig)
     return path

@@ -14,6 +14,7 @@ import json
 import os
 import warnings
 import zipfile
+import zlib
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -128,8 +129,9 @@ class ReferenceTrajectory:
             with np.load(path) as archive:
                 meta = json.loads(str(archive["meta"]))
                 return cls(**meta, **{name: archive[name] for name in _ARRAYS})
-        # NumPy calls a non-archive "pickled data"; a truncated archive raises BadZipFile or EOFError.
-        except (KeyError, TypeError, ValueError, EOFError, zipfile.BadZipFile) as error:
+        # NumPy calls a non-archive "pickled data"; a truncated or corrupted archive raises
+        # BadZipFile, EOFError, zlib.error or OSError.
+        except (KeyError, TypeError, ValueError, EOFError, OSError, zipfile.BadZipFile, zlib.error) as error:
             raise ValueError(f"{path} is not a trajectory written by ReferenceTrajectory.save ({error})") from error
 
 
