@@ -180,6 +180,60 @@ def _checked_plan_arguments(gait, dt, home_com, home_feet, forward):
     return gait, float(dt), home_com, home_feet, forward
 
 
+def _local_frame(
+    home_com: np.ndarray, home_feet: np.ndarray, forward: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The planning frame: its world-to-local rows (forward, left), its origin (the middle of the
+    home soles), and the home soles' and CoM's local xy."""
+    left = np.cross([0.0, 0.0, 1.0], forward)
+    to_local = np.stack([forward, left])  # rows: local x, local y in world coordinates
+    origin = home_feet.mean(axis=0)
+    feet0 = (home_feet - origin) @ to_local.T  # (2, 2) local xy of right, left
+    com0 = (home_com - origin) @ to_local.T
+    if feet0[LEFT, 1] <= feet0[RIGHT, 1]:
+        raise ValueError("the left foot must be on the robot's left of the right foot in the home posture")
+    return to_local, origin, feet0, com0
+
+
+def _phase_samples(gait: GaitParameters, dt: float, zc: float, n_steps: int) -> tuple[int, int, int]:
+    """Samples in the launch, each single support and each double support, or a ValueError naming
+    the durations when the plan would be too long or the pendulum's closed form fails."""
+    n_launch = _samples(gait.launch_duration, dt, "launch_duration")
+    n_single = _samples(gait.single_support, dt, "single_support")
+    n_double = _samples(gait.double_support, dt, "double_support")
+    n_total = n_launch + n_steps * (n_single + n_double)
+    if n_total > MAX_PLAN_SAMPLES:
+        raise ValueError(
+            f"GaitParameters launch_duration, single_support and double_support span {n_total:.3g} samples of "
+            f"dt={dt}; a plan holds at most {MAX_PLAN_SAMPLES:,}"
+        )
+    T = n_single * dt
+    constants = T * math.sqrt(gait.gravity / zc)
+    low, high = OMEGA_T_RANGE
+    if not low <= constants <= high:
+        # Beyond these the closed form's cosh overflows, or its tanh(omega T / 2) divides as zero.
+        raise ValueError(
+            f"GaitParameters single_support={T:.6g} s lasts {constants:.3g} LIPM time constants "
+            f"sqrt(com_height / gravity) = sqrt({zc:.6g} / {gait.gravity:.6g}); the plan needs {low} to {high}"
+        )
+    return n_launch, n_single, n_double
+
+
+def _com_height(n_total: int, n_launch: int, dt: float, z0: float, zc: float) -> tuple[np.ndarray, ...]:
+    """CoM height, vertical speed and acceleration: a min-jerk change from the home height ``z0``
+    to ``zc`` during the launch, then ``zc``."""
+    com_z = np.full(n_total, zc)
+    vel_z = np.zeros(n_total)
+    acc_z = np.zeros(n_total)
+    TL = n_launch * dt
+    tau = np.arange(n_launch) * dt / TL
+    blend, dblend = _min_jerk(tau)
+    com_z[:n_launch] = z0 + (zc - z0) * blend
+    vel_z[:n_launch] = (zc - z0) * dblend / TL
+    acc_z[:n_launch] = (zc - z0) * (60 * tau - 180 * tau**2 + 120 * tau**3) / TL**2
+    return com_z, vel_z, acc_z
+
+
 def _samples(duration: float, dt: float, name: str) -> int:
     """Number of samples in a phase; phases must last a whole number of samples."""
     n = round(duration / dt)
@@ -276,14 +330,7 @@ def plan_gait(
     """
     gait, dt, home_com, home_feet, forward = _checked_plan_arguments(gait, dt, home_com, home_feet, forward)
     forward = forward / np.linalg.norm(forward)
-    left = np.cross([0.0, 0.0, 1.0], forward)
-    to_local = np.stack([forward, left])  # rows: local x, local y in world coordinates
-    origin = home_feet.mean(axis=0)
-    feet0 = (home_feet - origin) @ to_local.T  # (2, 2) local xy of right, left
-    com0 = (home_com - origin) @ to_local.T
-    if feet0[LEFT, 1] <= feet0[RIGHT, 1]:
-        raise ValueError("the left foot must be on the robot's left of the right foot in the home posture")
-
+    to_local, origin, feet0, com0 = _local_frame(home_com, home_feet, forward)
     z0 = float(home_com[2] - origin[2])
     zc = z0 if gait.com_height is None else gait.com_height
     if zc <= 0:
@@ -291,24 +338,10 @@ def plan_gait(
             f"the CoM must be above the soles: com_height is None and the home CoM is {z0:.3g} m above them"
         )
     omega = math.sqrt(gait.gravity / zc)
-    n_launch = _samples(gait.launch_duration, dt, "launch_duration")
-    n_single = _samples(gait.single_support, dt, "single_support")
-    n_double = _samples(gait.double_support, dt, "double_support")
     n_steps = 4  # two transition steps, then one period of two steps
+    n_launch, n_single, n_double = _phase_samples(gait, dt, zc, n_steps)
     n_total = n_launch + n_steps * (n_single + n_double)
-    if n_total > MAX_PLAN_SAMPLES:
-        raise ValueError(
-            f"GaitParameters launch_duration, single_support and double_support span {n_total:.3g} samples of "
-            f"dt={dt}; a plan holds at most {MAX_PLAN_SAMPLES:,}"
-        )
     T, Td, TL = n_single * dt, n_double * dt, n_launch * dt
-    low, high = OMEGA_T_RANGE
-    if not low <= omega * T <= high:
-        # Beyond these the closed form's cosh overflows, or its tanh(omega T / 2) divides as zero.
-        raise ValueError(
-            f"GaitParameters single_support={T:.6g} s lasts {omega * T:.3g} LIPM time constants "
-            f"sqrt(com_height / gravity) = sqrt({zc:.6g} / {gait.gravity:.6g}); the plan needs {low} to {high}"
-        )
     pendulum = _Pendulum(omega, T)
     half_t = math.tanh(omega * T / 2)
 
@@ -389,15 +422,7 @@ def plan_gait(
         k += n_double
         x, v, side = x2, v2, swing
 
-    # CoM height: a min-jerk change from the home height to z_c during the launch.
-    com_z = np.full(n_total, zc)
-    vel_z = np.zeros(n_total)
-    acc_z = np.zeros(n_total)
-    tau = np.arange(n_launch) * dt / TL
-    blend, dblend = _min_jerk(tau)
-    com_z[:n_launch] = z0 + (zc - z0) * blend
-    vel_z[:n_launch] = (zc - z0) * dblend / TL
-    acc_z[:n_launch] = (zc - z0) * (60 * tau - 180 * tau**2 + 120 * tau**3) / TL**2
+    com_z, vel_z, acc_z = _com_height(n_total, n_launch, dt, z0, zc)
 
     def to_world(xy: np.ndarray) -> np.ndarray:
         return xy @ to_local
