@@ -256,6 +256,8 @@ def test_grown_replay_buffers_keep_every_transition_in_order(added):
     grow_capql_memory(memory, 12)
     kept = list(range(max(0, added - 5), added))  # the five latest, or all
     assert buffer.buffer_size == memory.capacity == 12 and buffer.pos == len(memory) == len(kept)
+    assert not buffer.full  # else sampling would draw the empty rows
+    assert set(buffer.sample(64).observations[:, 0].tolist()) <= set(map(float, kept))
     np.testing.assert_array_equal(buffer.observations[: len(kept), 0, 0], kept)
     np.testing.assert_array_equal(buffer.next_observations[: len(kept), 0, 0], np.add(kept, 0.5))
     np.testing.assert_array_equal(buffer.rewards[: len(kept), 0], kept)
@@ -263,6 +265,27 @@ def test_grown_replay_buffers_keep_every_transition_in_order(added):
     buffer.add(np.full((1, 2), 99.0), np.zeros((1, 2)), np.zeros((1, 1)), np.array([99]), np.array([False]), [{}])
     memory.push(np.full(2, 99.0), [0.0], [1.0], [99], np.zeros(2), False)
     assert buffer.observations[len(kept), 0, 0] == 99 and memory.buffer[len(kept)][0][0] == 99  # appended after
+
+
+def test_capql_resumed_with_more_chunks_gets_the_larger_memory(tmp_path):
+    """CAPQL's checkpoint, loaded into a run of three times the budget, keeps its transitions and the new cap."""
+    module = load_script("exp4_sac_vs_capql")
+    from harness.config import parse
+    from harness.envs import make_env
+    from harness.trainers import CAPQLTrainer
+
+    args = parse(module.Args, module.PRESETS, ["--preset", "smoke", "--seeds", "0", "--arms", "capql"])
+    arm = module.build(args, tmp_path / "experiment", 1).arm("capql")
+    env, ref_point = make_env(arm), np.zeros(3)
+    small = CAPQLTrainer(arm, env, 0, lambda *_: None, 150, ref_point)
+    for k in range(3):
+        small.model.replay_buffer.push(np.full(2, k), [0.0], [1.0], [k], np.zeros(2), False)
+    state = small.save(tmp_path)
+    large = CAPQLTrainer(arm, env, 0, lambda *_: None, 450, ref_point)
+    large.load(tmp_path, state, seed=1)
+    memory = large.model.replay_buffer
+    assert memory.capacity == 450 and [int(t[0][0]) for t in memory.buffer] == [0, 1, 2]
+    env.close()
 
 
 def test_smoke_tensorboard_has_the_panels(smoke_root):
@@ -425,6 +448,7 @@ def test_an_experiment_in_use_is_not_resumed_twice(smoke_root, tmp_path, capsys)
         other.kill()  # as a SIGKILL would end a run: the system releases its lock
         other.wait()
     assert main(module.Args, module.PRESETS, module.build, ["--resume", str(folder), "--no-progress"]) == 0
+    assert (folder / LOCK_FILE).read_text() == f"{os.getpid()}\n"  # the last holder, named alone
 
 
 def test_report_without_an_arms_timing(smoke_root, tmp_path):
@@ -500,6 +524,23 @@ def test_online_wandb_without_credentials_is_refused_up_front(capsys, tmp_path, 
     assert main(module.Args, module.PRESETS, module.build, arguments) == 2
     assert "W&B refuses the credentials it finds" in capsys.readouterr().err
     assert not runs.exists()
+
+
+def test_option_checks_accept_their_bounds(smoke_root, tmp_path):
+    """The largest seed is accepted, and a resume may run a Ray experiment's folder on local workers."""
+    module = load_script("exp2_sac_reference")
+    from harness.config import parse
+
+    parse(module.Args, module.PRESETS, ["--preset", "smoke", "--seeds", str(2**31 - 1)]).check()
+    _, original = smoke("exp2_sac_reference", smoke_root)
+    folder = tmp_path / original.name
+    shutil.copytree(original, folder)
+    config = json.loads((folder / "config.json").read_text())
+    config["args"] |= {"backend": "ray", "ray_address": "127.0.0.1:6379"}
+    (folder / "config.json").write_text(json.dumps(config))
+    resumed = parse(module.Args, module.PRESETS, ["--resume", str(folder), "--backend", "local"])
+    resumed.check()
+    assert (resumed.backend, resumed.ray_address) == ("local", "127.0.0.1:6379")
 
 
 def test_an_output_dir_under_a_file_is_named(capsys, tmp_path):

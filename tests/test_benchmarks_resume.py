@@ -160,11 +160,12 @@ def test_interrupted_and_killed_runs_resume_without_lost_or_duplicated_steps(tmp
 
 
 class WritingProbe:
-    """A final evaluation that also writes a file into the run folder, and names it."""
+    """A final evaluation that takes 0.3 s and writes a file into the run folder, and names it."""
 
     outputs = ("probe.txt",)
 
     def __call__(self, policy) -> dict[str, float]:
+        time.sleep(0.3)
         (policy.directory / "probe.txt").write_text(str(policy.steps))
         return {"steps": policy.steps}
 
@@ -179,12 +180,17 @@ def test_training_on_past_a_finish_removes_the_final_outputs(tmp_path):
         from harness.run import STOP_FILE, _Session, run_job
 
         args = parse(exp2.Args, exp2.PRESETS, ["--preset", "smoke", "--seeds", "0", "--arms", "with_reference"])
-        built = exp2.build(args, tmp_path / "experiment", 1)
-        base = dataclasses.replace(built, final_evaluations={"p": WritingProbe()})
+        built = exp2.build(args, tmp_path / "experiment", 1)  # with the smoke preset's robustness evaluation
+        base = dataclasses.replace(built, final_evaluations={**built.final_evaluations, "p": WritingProbe()})
         first = dataclasses.replace(base, chunks=1)
         assert run_job(first, "with_reference", 0)["status"] == "finished"
         folder = first.run_dir(first.arms[0], 0)
-        assert (folder / "final.json").is_file() and (folder / "probe.txt").read_text() == "150"
+        outputs = ("final.json", "probe.txt", "robustness.json", "robustness.png")
+        assert all((folder / name).is_file() for name in outputs) and (folder / "probe.txt").read_text() == "150"
+        assert json.loads((folder / "timing.json").read_text())["final_eval_seconds"] >= 0.3  # the probe's sleep
+        write_report(first)
+        plot = first.directory / "robustness.png"
+        assert plot.is_file()
         longer = dataclasses.replace(base, chunks=3)
         session = _Session(longer, longer.arms[0], 0)
         (longer.directory / STOP_FILE).touch()  # the extension stops at its first step
@@ -192,13 +198,11 @@ def test_training_on_past_a_finish_removes_the_final_outputs(tmp_path):
             assert session.run() == "stopped"
         finally:
             session.close()
-        earlier_plot = longer.directory / "robustness.png"  # of the runs' earlier robustness reports
-        earlier_plot.write_bytes(b"\x89PNG")
         write_report(longer)
     finally:
         sys.path.remove(str(BENCHMARKS))
-    assert not (folder / "final.json").exists() and not (folder / "probe.txt").exists()
-    assert not earlier_plot.exists()  # no run has a report now, so neither has the experiment
+    assert not any((folder / name).exists() for name in outputs)
+    assert not plot.exists()  # no run has a report now, so neither has the experiment
 
 
 def probe_evaluation(policy) -> dict[str, float]:
@@ -243,6 +247,8 @@ def test_final_evaluations_plug_in(tmp_path):
         ({"status": "stopped", "steps": 300}, "stopped"),
         ({"status": "finished", "steps": 300}, "finished"),  # the smoke preset's budget
         ({"status": "finished", "steps": 150}, "abandoned"),  # finished a smaller budget, not yet started on this one
+        ({"status": "stopped", "steps": 150}, "stopped"),
+        ({"status": "failed", "steps": 150}, "failed"),
     ],
 )
 def test_abandoned_runs_say_so(tmp_path, written, reported):

@@ -108,6 +108,10 @@ def test_action_noise_script_measures_the_applied_noise():
         ("perf_env.py", ["--sac-rounds", "0"], "sac_rounds must be a positive integer"),  # a ZeroDivisionError
         ("perf_env.py", ["--steps", "0"], "steps must be a positive integer"),  # "not the same states"
         ("perf_env.py", ["--json-out", "no/such/folder/p.json"], "json_out: no folder 'no/such/folder'"),
+        ("memory_long_run.py", ["--warmup", "-1"], "warmup must be non-negative"),
+        ("perf_env.py", ["--sac-updates", "1", "--sac-rounds", "2"], "sac_updates (1) must be at least sac_rounds (2)"),
+        ("perf_env.py", ["--vector-steps", "0"], "vector_steps must be a positive integer"),
+        ("perf_env.py", ["--subprocess-repeats", "0"], "subprocess_repeats must be a positive integer"),
     ],
 )
 def test_measurement_scripts_refuse_sizes_they_cannot_measure(script, arguments, message):

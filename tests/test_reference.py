@@ -318,6 +318,44 @@ def test_save_writes_the_named_file_and_load_names_a_foreign_one(reference, tmp_
             ReferenceTrajectory.load(tmp_path / foreign)
 
 
+def test_an_interrupted_save_leaves_the_earlier_file(reference, tmp_path, monkeypatch):
+    """save writes beside the path and renames: a save that fails midway leaves the file it would replace."""
+    path = tmp_path / "walk.npz"
+    reference.save(path)
+
+    def fail_midway(file, **arrays):
+        file.write(b"PK\x03\x04 half an archive")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(np, "savez_compressed", fail_midway)
+    with pytest.raises(OSError, match="disk full"):
+        reference.save(path)
+    np.testing.assert_array_equal(ReferenceTrajectory.load(path).qpos, reference.qpos)
+
+
+def test_rebuild_removes_stale_files_only_after_writing(tmp_path, monkeypatch):
+    """An interrupted --rebuild-cache leaves the old files; a complete one replaces them and drops the stale."""
+    import bh_dyn_env
+    from bh_dyn_env.reference import __main__ as cli
+    from bh_dyn_env.reference import trajectory
+
+    monkeypatch.setattr(cli, "CACHE_DIR", tmp_path)
+    (tmp_path / "stale.npz").write_bytes(b"from an older planner")
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    with monkeypatch.context() as during:
+        during.setattr(cli, "generate_reference", interrupted)
+        with pytest.raises(KeyboardInterrupt):
+            cli.rebuild_cache()
+    assert (tmp_path / "stale.npz").exists()
+    monkeypatch.setattr(bh_dyn_env, "ENV_IDS", ("bh-dyn-v0",))
+    written = cli.rebuild_cache()
+    assert [p.name for p in tmp_path.iterdir()] == written and len(written) == 1
+    assert trajectory.ReferenceTrajectory.load(tmp_path / written[0]).key == written[0].removesuffix(".npz")
+
+
 def test_a_damaged_cache_file_warns_and_the_reference_is_solved(bh_model, reference, tmp_path, monkeypatch):
     """A truncated shipped file (every make crashed on it) is named in a warning, and the IK solves the reference."""
     from bh_dyn_env.reference import trajectory
@@ -344,6 +382,8 @@ def test_phase_durations_must_fit_the_sampling_period(bh_model):
         ({"launch_duration": 1e200}, "span .* samples"),  # NumPy's "Maximum allowed dimension exceeded"
         ({"gravity": 1e300}, "single_support=0.8 s lasts .* LIPM time constants"),  # an OverflowError
         ({"com_height": 1e300}, "single_support=0.8 s lasts .* LIPM time constants"),  # a ZeroDivisionError
+        ({"single_support": 14.51}, "lasts 50.5 LIPM time constants"),  # just past the bound of 50
+        ({"launch_duration": (1_000_000 - 4 * 100 + 1) * DT}, "span 1e\\+06 samples"),  # one sample too many
     ],
 )
 def test_gaits_the_pendulum_cannot_plan_are_named(plan, changes, message):
@@ -361,6 +401,7 @@ def test_gaits_the_pendulum_cannot_plan_are_named(plan, changes, message):
         ("home_feet", np.zeros((3, 3)), "home_feet must be a finite array of shape"),
         ("forward", [1.0, 0.0, 1.0], "forward must be a nonzero horizontal vector"),
         ("forward", "ahead", "forward must be a finite array"),
+        ("forward", [0.0, 0.0, 0.0], "forward must be a nonzero horizontal vector"),  # planned NaN
     ],
 )
 def test_bad_plan_arguments_raise(plan, argument, value, message):
@@ -369,6 +410,13 @@ def test_bad_plan_arguments_raise(plan, argument, value, message):
     arguments = {**arguments, "forward": np.array(robot.FORWARD), argument: value}
     with pytest.raises(ValueError, match=message):
         plan_gait(**arguments)
+
+
+def test_a_home_com_below_the_soles_is_named(plan):
+    """With com_height None the plan keeps the home CoM height, which must be above the soles."""
+    sunk = plan.com[0] - [0.0, 0.0, 1.0]
+    with pytest.raises(ValueError, match="the CoM must be above the soles"):
+        plan_gait(GaitParameters(com_height=None), DT, sunk, plan.feet[0], np.array(robot.FORWARD))
 
 
 def test_unreachable_steps_raise(bh_model):

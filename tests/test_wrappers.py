@@ -358,6 +358,16 @@ def test_tracking_wrapper_arguments_are_validated():
         LIPMTrackingReward(gym.make("Humanoid-v5"), spec, gait, joints=["no_such_joint"])
 
 
+def test_tracking_wrapper_records_its_joints():
+    """joints= goes into the env spec, so a remade env tracks the same joints."""
+    names = ("right_knee", "left_knee")
+    base = gym.make("bh-dyn-v0", use_reference=False)
+    env = LIPMTrackingReward(base, robot.BIPED_SPEC, joints=names)
+    assert env.spec.additional_wrappers[-1].kwargs["joints"] == list(names)
+    _, info = env.reset(seed=0)
+    assert info["reference_joints"].shape == (2,)
+
+
 def test_tracking_wrapper_takes_a_gait_dict():
     """A dict of gait fields changes the paper's defaults, as the environments' gait keyword does."""
     home = humanoid_model.home_posture(gym.make("Humanoid-v5").unwrapped.model)
