@@ -543,6 +543,23 @@ def test_option_checks_accept_their_bounds(smoke_root, tmp_path):
     assert (resumed.backend, resumed.ray_address) == ("local", "127.0.0.1:6379")
 
 
+def test_a_ray_address_where_nothing_answers_is_named(capsys, tmp_path):
+    """--ray-address of a port nobody listens on is refused up front; Ray itself retried without end."""
+    import socket
+
+    module = load_script("exp2_sac_reference")
+    from harness.cli import main
+
+    with socket.socket() as probe:  # a port that was free a moment ago
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    for address, message in ((f"127.0.0.1:{port}", "no Ray cluster answers there"), ("cluster", "must be host:port")):
+        arguments = ["--preset", "smoke", "--output-dir", str(tmp_path), "--backend", "ray", "--ray-address", address]
+        assert main(module.Args, module.PRESETS, module.build, arguments) == 2
+        assert message in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
 def test_an_output_dir_under_a_file_is_named(capsys, tmp_path):
     """An --output-dir that is a file, or lies under one, is refused before anything is written."""
     module = load_script("exp4_sac_vs_capql")

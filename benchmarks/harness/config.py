@@ -14,6 +14,7 @@ import copy
 import dataclasses
 import json
 import math
+import socket
 import sys
 import types
 import typing
@@ -319,6 +320,8 @@ class ExperimentArgs:
         if self.resume is None and self.ray_address is not None and self.backend != "ray":
             # (a resume may leave the Ray cluster it was saved with for local workers)
             raise ValueError(f"ray_address is for --backend ray, but the backend is {self.backend!r}")
+        if self.backend == "ray" and self.ray_address is not None:
+            _check_ray_address(self.ray_address)
         if not self.arms or len(set(self.arms)) != len(self.arms):
             raise ValueError(f"arms must name distinct arms, got {self.arms}")
         if not self.exp_name or any(c in self.exp_name for c in "/\\ "):
@@ -404,6 +407,19 @@ def _wandb_credentials() -> bool:
         return bool(wandb.login(prompt=False, verify=False))
     except wandb.errors.Error as error:  # e.g. a WANDB_API_KEY of the wrong form
         raise ValueError(f"wandb_mode online: W&B refuses the credentials it finds: {error}") from None
+
+
+def _check_ray_address(address: str) -> None:
+    """Refuse a Ray address where nothing answers: Ray itself would retry without end."""
+    if address in ("auto", "local"):
+        return
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    if not host or not port.isdigit():
+        raise ValueError(f"ray_address must be host:port, ray://host:port or auto, got {address!r}")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=5).close()
+    except OSError as error:
+        raise ValueError(f"ray_address {address!r}: no Ray cluster answers there ({error})") from None
 
 
 def _check_output_dir(path: Path) -> None:
