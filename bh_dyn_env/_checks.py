@@ -64,6 +64,19 @@ def mujoco_base(env: object, needed_by: str) -> object:
     return base
 
 
+def finite_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
+    """``value`` as a new float array of exactly ``shape`` with finite entries, or a ValueError naming ``name``."""
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{name} must be a finite array of shape {shape}, got {value!r}") from error
+    if array.shape != shape:
+        raise ValueError(f"{name} must be a finite array of shape {shape}, got shape {array.shape}")
+    if not np.isfinite(array).all():
+        raise ValueError(f"{name} must be a finite array of shape {shape}, got {value!r}")
+    return array
+
+
 def nonnegative_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
     """``value`` (a number, or an array broadcastable to ``shape``) as a new float array of ``shape``.
 

@@ -34,6 +34,7 @@ import numpy as np
 import bh_dyn_env  # noqa: F401  (registers the environments)
 from bh_dyn_env._checks import is_integer, mujoco_base
 from bh_dyn_env.perturbations import FrictionScale, MassScale, ObservationNoise, Push, RoughTerrain
+from bh_dyn_env.wrappers import wrapper_chain
 
 __all__ = [
     "BASELINES",
@@ -413,16 +414,14 @@ def evaluate(
 
 def _warn_if_never_pushed(env: gym.Env, condition: str, max_steps: int) -> None:
     """Warn when an episode ends before any kick of the condition's Push can act: it reads as nominal."""
-    inner = env
-    while isinstance(inner, gym.Wrapper):
-        if isinstance(inner, Push) and inner.interval_steps >= max_steps:
-            warnings.warn(
-                f"condition {condition!r} kicks every {inner.interval_steps} steps, but max_steps={max_steps}: "
-                f"no kick acts within an episode, so it measures the nominal gait",
-                stacklevel=3,
-            )
-            return
-        inner = inner.env
+    pushes = (wrapper for wrapper in wrapper_chain(env) if isinstance(wrapper, Push))
+    push = next((push for push in pushes if push.interval_steps >= max_steps), None)
+    if push is not None:
+        warnings.warn(
+            f"condition {condition!r} kicks every {push.interval_steps} steps, but max_steps={max_steps}: "
+            f"no kick acts within an episode, so it measures the nominal gait",
+            stacklevel=3,
+        )
 
 
 def check_setup(conditions: Sequence[Condition], env_kwargs: Mapping[str, Any]) -> None:

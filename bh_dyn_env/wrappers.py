@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import gymnasium as gym
 import numpy as np
@@ -26,13 +26,17 @@ def recorded(value: object) -> object:
     return value.tolist() if isinstance(value, np.ndarray) else value
 
 
+def wrapper_chain(env: gym.Env) -> Iterator[gym.Wrapper]:
+    """``env`` and the wrappers it wraps, outermost first, down to (not including) the unwrapped env."""
+    inner = env
+    while isinstance(inner, gym.Wrapper):
+        yield inner
+        inner = inner.env
+
+
 def copies_beneath(wrapper_type: type, env: gym.Env) -> int:
     """How many wrappers of ``wrapper_type`` ``env`` already is or wraps."""
-    count, inner = 0, env
-    while isinstance(inner, gym.Wrapper):
-        count += type(inner) is wrapper_type
-        inner = inner.env
-    return count
+    return sum(type(wrapper) is wrapper_type for wrapper in wrapper_chain(env))
 
 
 def stream_key(wrapper: gym.Wrapper, env: gym.Env, tag: int) -> tuple[int, ...]:

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bh_dyn_env._checks import is_finite_number, real_pair
+from bh_dyn_env._checks import finite_array, is_finite_number, real_pair
 
 __all__ = ["GaitParameters", "GaitPlan", "plan_gait"]
 
@@ -161,20 +161,9 @@ def _checked_plan_arguments(gait, dt, home_com, home_feet, forward):
         raise ValueError(f"gait must be a GaitParameters, got {type(gait).__name__}")
     if not (is_finite_number(dt) and dt > 0):
         raise ValueError(f"dt must be a positive number, got {dt!r}")
-    arrays = []
-    for name, value, shape in (
-        ("home_com", home_com, (3,)),
-        ("home_feet", home_feet, (2, 3)),
-        ("forward", forward, (3,)),
-    ):
-        try:
-            array = np.array(value, dtype=float)
-        except (TypeError, ValueError) as error:
-            raise ValueError(f"{name} must be a finite array of shape {shape}, got {value!r}") from error
-        if array.shape != shape or not np.isfinite(array).all():
-            raise ValueError(f"{name} must be a finite array of shape {shape}, got {value!r}")
-        arrays.append(array)
-    home_com, home_feet, forward = arrays
+    home_com = finite_array("home_com", home_com, (3,))
+    home_feet = finite_array("home_feet", home_feet, (2, 3))
+    forward = finite_array("forward", forward, (3,))
     if forward[2] != 0 or not forward.any():
         raise ValueError(f"forward must be a nonzero horizontal vector, got {forward!r}")
     return gait, float(dt), home_com, home_feet, forward

@@ -22,7 +22,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from bh_dyn_env._checks import is_finite_number, is_flag, is_integer
+from bh_dyn_env._checks import finite_array, is_finite_number, is_flag, is_integer
 from bh_dyn_env.reference.ik import BipedSpec, IKError, WholeBodyIK
 from bh_dyn_env.reference.lipm import GaitParameters, as_gait, plan_gait
 
@@ -200,23 +200,12 @@ def generate_reference(
     if not (is_finite_number(dt) and dt > 0):
         raise ValueError(f"dt must be a positive number, got {dt!r}")
     dt = float(dt)
-    home = home_qpos(model, spec) if home is None else _checked_home(model, home)
+    home = home_qpos(model, spec) if home is None else finite_array("home", home, (model.nq,))
     key = _key(model, spec, gait, dt, home)
     if not use_cache:
         return _solve(model, spec, gait, dt, key, home)
     cached = _cached(key)
     return cached if cached is not None else _remember(_solve(model, spec, gait, dt, key, home))
-
-
-def _checked_home(model: mujoco.MjModel, home) -> np.ndarray:
-    """``home`` as a float posture of the model, or a ValueError naming it."""
-    try:
-        home = np.array(home, dtype=float)
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"home must be a finite posture of shape ({model.nq},), got {home!r}") from error
-    if home.shape != (model.nq,) or not np.isfinite(home).all():
-        raise ValueError(f"home must be a finite posture of shape ({model.nq},), got shape {home.shape}")
-    return home
 
 
 _memory: dict[str, ReferenceTrajectory] = {}
