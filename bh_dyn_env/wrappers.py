@@ -216,7 +216,7 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
             spec=spec,
             gait=gait,
             home=recorded(home),
-            joints=None if joints is None else list(joints),
+            joints=recorded(joints),
             robustness_reward_weight=robustness_reward_weight,
             com_tracking_weight=com_tracking_weight,
             feet_tracking_weight=feet_tracking_weight,

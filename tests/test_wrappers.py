@@ -351,7 +351,7 @@ def test_tracking_wrapper_arguments_are_validated():
         LIPMTrackingReward(gym.make("Humanoid-v5"), spec, {"step_lenght": 0.3})
     with pytest.raises(ValueError, match="use_reference=False"):  # it would pay the term twice
         LIPMTrackingReward(gym.make("humanoid-lipm-v0"), humanoid_model.BIPED_SPEC, gait)
-    for joints in ("right_knee", [], [3]):
+    for joints in ("right_knee", [], [3], 3):  # 3: a TypeError from recording it before
         with pytest.raises(ValueError, match="joints must be a non-empty sequence of joint names"):
             LIPMTrackingReward(gym.make("Humanoid-v5"), spec, gait, joints=joints)
     with pytest.raises(ValueError, match="no_such_joint"):
@@ -360,10 +360,10 @@ def test_tracking_wrapper_arguments_are_validated():
 
 def test_tracking_wrapper_records_its_joints():
     """joints= goes into the env spec, so a remade env tracks the same joints."""
-    names = ("right_knee", "left_knee")
+    names = ["right_knee", "left_knee"]
     base = gym.make("bh-dyn-v0", use_reference=False)
     env = LIPMTrackingReward(base, robot.BIPED_SPEC, joints=names)
-    assert env.spec.additional_wrappers[-1].kwargs["joints"] == list(names)
+    assert env.spec.additional_wrappers[-1].kwargs["joints"] == names
     _, info = env.reset(seed=0)
     assert info["reference_joints"].shape == (2,)
 
