@@ -246,6 +246,32 @@ def test_scalar_is_unit_scalarization_of_vector(mo_id):
         assert r_vector == pytest.approx(r_scalar, rel=1e-5, abs=1e-4)
 
 
+def observed_fields(base: gym.Env, first_body: int = 0, first_dof: int = 0) -> dict[str, np.ndarray]:
+    """The MuJoCo fields the observation may hold, in its order, as they are at reset."""
+    d, b, v = base.data, first_body, first_dof
+    phase = base.reference.phase(np.arange(1))[0]
+    return {
+        "qpos": d.qpos[base.observation_structure["skipped_qpos"] :],
+        "qvel": d.qvel,
+        "cinert": d.cinert[b:].ravel(),
+        "cvel": d.cvel[b:].ravel(),
+        "qfrc_actuator": d.qfrc_actuator[v:],
+        "cfrc_ext": d.cfrc_ext[b:].ravel(),
+        "gait_phase": np.array([np.sin(phase), np.cos(phase)]),
+    }
+
+
+def assert_sliced_by_structure(obs: np.ndarray, structure: dict, fields: dict, label: str) -> None:
+    """Each key's slice of the observation, by its own size and in order, is its field, or absent."""
+    start = 0
+    for key, field in fields.items():
+        size = structure[key]
+        assert size in (0, field.size), (label, key)
+        np.testing.assert_array_equal(obs[start : start + size], field[:size], err_msg=f"{label}: {key}")
+        start += size
+    assert start == obs.shape[0], label
+
+
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_observation_structure(env_id):
     """observation_structure adds up to the observation, whose slices are the MuJoCo fields."""
@@ -255,20 +281,10 @@ def test_observation_structure(env_id):
     structure = base.observation_structure
     facts = FACTS[env_id]
     assert sum(v for k, v in structure.items() if k != "skipped_qpos") == obs.shape[0] == facts.observation_size
-    d, b, v = base.data, facts.first_observed_body, facts.first_observed_dof
-    fields = {
-        "qpos": d.qpos[structure["skipped_qpos"] :],
-        "qvel": d.qvel,
-        "cinert": d.cinert[b:].ravel(),
-        "cvel": d.cvel[b:].ravel(),
-        "qfrc_actuator": d.qfrc_actuator[v:],
-        "cfrc_ext": d.cfrc_ext[b:].ravel(),
-    }
-    start = 0
-    for key, field in fields.items():  # in the observation's order, each slice by its own size
-        np.testing.assert_array_equal(obs[start : start + structure[key]], field, err_msg=key)
-        start += structure[key]
-    assert start == obs.shape[0] and structure["gait_phase"] == 0
+    fields = observed_fields(base, facts.first_observed_body, facts.first_observed_dof)
+    assert structure["gait_phase"] == 0
+    assert all(structure[key] == field.size for key, field in fields.items() if key != "gait_phase")
+    assert_sliced_by_structure(obs, structure, fields, env_id)
     env.close()
 
 
@@ -280,24 +296,7 @@ def test_observation_structure_of_every_keyword():
         env = gym.make("bh-dyn-v0", **{keyword: value})
         obs, _ = env.reset(seed=0)
         base = env.unwrapped
-        structure, d = base.observation_structure, base.data
-        phase = base.reference.phase(np.arange(1))[0]  # at reset
-        fields = {
-            "qpos": d.qpos[structure["skipped_qpos"] :],
-            "qvel": d.qvel,
-            "cinert": d.cinert.ravel(),
-            "cvel": d.cvel.ravel(),
-            "qfrc_actuator": d.qfrc_actuator,
-            "cfrc_ext": d.cfrc_ext.ravel(),
-            "gait_phase": np.array([np.sin(phase), np.cos(phase)]),
-        }
-        start = 0
-        for key, field in fields.items():
-            size = structure[key]
-            assert size in (0, field.size), (keyword, key)
-            np.testing.assert_array_equal(obs[start : start + size], field[:size], err_msg=f"{keyword}: {key}")
-            start += size
-        assert start == obs.shape[0], keyword
+        assert_sliced_by_structure(obs, base.observation_structure, observed_fields(base), keyword)
 
 
 def test_observation_keywords():
