@@ -62,6 +62,14 @@ def smoke(name: str, root: Path) -> tuple[subprocess.CompletedProcess, Path]:
     return result, folders[0] if folders else root / name
 
 
+def smoke_copy(name: str, root: Path, destination: Path) -> Path:
+    """A copy of the script's smoke experiment folder under ``destination``, for a test that changes it."""
+    _, original = smoke(name, root)
+    folder = destination / original.name
+    shutil.copytree(original, folder)
+    return folder
+
+
 @pytest.fixture(scope="module")
 def smoke_root(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("smoke")
@@ -405,9 +413,7 @@ def test_resume_names_a_broken_configuration(tmp_path, capsys, text, message):
 
 def test_resume_with_more_chunks_is_remembered(smoke_root, tmp_path):
     """Chunks added on --resume are saved: a later plain --resume reports the extended runs, not the first budget."""
-    _, original = smoke("exp1_td3_action_noise", smoke_root)
-    folder = tmp_path / original.name
-    shutil.copytree(original, folder)
+    folder = smoke_copy("exp1_td3_action_noise", smoke_root, tmp_path)
     extended = run_script("exp1_td3_action_noise", "--resume", str(folder), "--budget.chunks", "3", "--workers", "2")
     assert extended.returncode == 0, extended.stderr[-3000:]
     assert json.loads((folder / "config.json").read_text())["args"]["budget"]["chunks"] == 3
@@ -428,9 +434,7 @@ def test_an_experiment_in_use_is_not_resumed_twice(smoke_root, tmp_path, capsys)
     module = load_script("exp2_sac_reference")
     from harness.cli import LOCK_FILE, main
 
-    _, original = smoke("exp2_sac_reference", smoke_root)
-    folder = tmp_path / original.name
-    shutil.copytree(original, folder)
+    folder = smoke_copy("exp2_sac_reference", smoke_root, tmp_path)
     holder = (  # another process running the experiment: it holds the lock, as the script does
         "import fcntl, sys, time\n"
         f"lock = open({str(folder / LOCK_FILE)!r}, 'a+')\n"
@@ -453,9 +457,7 @@ def test_an_experiment_in_use_is_not_resumed_twice(smoke_root, tmp_path, capsys)
 
 def test_report_without_an_arms_timing(smoke_root, tmp_path):
     """An arm none of whose runs wrote timing.json (none started, or all failed early) still gets a report."""
-    _, original = smoke("exp2_sac_reference", smoke_root)
-    folder = tmp_path / original.name
-    shutil.copytree(original, folder)
+    folder = smoke_copy("exp2_sac_reference", smoke_root, tmp_path)
     for run in run_dirs(folder, "without_reference"):
         (run / "timing.json").unlink()
     result = run_script("exp2_sac_reference", "--resume", str(folder))
@@ -532,9 +534,7 @@ def test_option_checks_accept_their_bounds(smoke_root, tmp_path):
     from harness.config import parse
 
     parse(module.Args, module.PRESETS, ["--preset", "smoke", "--seeds", str(2**31 - 1)]).check()
-    _, original = smoke("exp2_sac_reference", smoke_root)
-    folder = tmp_path / original.name
-    shutil.copytree(original, folder)
+    folder = smoke_copy("exp2_sac_reference", smoke_root, tmp_path)
     config = json.loads((folder / "config.json").read_text())
     config["args"] |= {"backend": "ray", "ray_address": "127.0.0.1:6379"}
     (folder / "config.json").write_text(json.dumps(config))
