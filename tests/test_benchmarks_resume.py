@@ -159,6 +159,21 @@ def test_interrupted_and_killed_runs_resume_without_lost_or_duplicated_steps(tmp
     assert metrics["complete"] and metrics["arms"]["capql"]["seeds"]["0"]["steps"] == TOTAL
 
 
+@pytest.fixture
+def harness(monkeypatch):
+    """The benchmarks folder on sys.path for one test, as the scripts put it there, for the harness and exp2."""
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+
+
+def exp2_smoke(directory: Path, seed: int):
+    """Exp. 2's smoke experiment in ``directory``, its with-reference arm only, for one seed."""
+    import exp2_sac_reference as exp2
+    from harness.config import parse
+
+    args = parse(exp2.Args, exp2.PRESETS, ["--preset", "smoke", "--seeds", str(seed), "--arms", "with_reference"])
+    return exp2.build(args, directory, 1)
+
+
 class WritingProbe:
     """A final evaluation that takes 0.3 s and writes a file into the run folder, and names it."""
 
@@ -170,37 +185,30 @@ class WritingProbe:
         return {"steps": policy.steps}
 
 
-def test_training_on_past_a_finish_removes_the_final_outputs(tmp_path):
+def test_training_on_past_a_finish_removes_the_final_outputs(tmp_path, harness):
     """A finished run given more chunks drops its final.json and its evaluations' files; stopped, it reports none."""
-    sys.path.insert(0, str(BENCHMARKS))
-    try:
-        import exp2_sac_reference as exp2
-        from harness.config import parse
-        from harness.report import write_report
-        from harness.run import STOP_FILE, _Session, run_job
+    from harness.report import write_report
+    from harness.run import STOP_FILE, _Session, run_job
 
-        args = parse(exp2.Args, exp2.PRESETS, ["--preset", "smoke", "--seeds", "0", "--arms", "with_reference"])
-        built = exp2.build(args, tmp_path / "experiment", 1)  # with the smoke preset's robustness evaluation
-        base = dataclasses.replace(built, final_evaluations={**built.final_evaluations, "p": WritingProbe()})
-        first = dataclasses.replace(base, chunks=1)
-        assert run_job(first, "with_reference", 0)["status"] == "finished"
-        folder = first.run_dir(first.arms[0], 0)
-        outputs = ("final.json", "probe.txt", "robustness.json", "robustness.png")
-        assert all((folder / name).is_file() for name in outputs) and (folder / "probe.txt").read_text() == "150"
-        assert json.loads((folder / "timing.json").read_text())["final_eval_seconds"] >= 0.3  # the probe's sleep
-        write_report(first)
-        plot = first.directory / "robustness.png"
-        assert plot.is_file()
-        longer = dataclasses.replace(base, chunks=3)
-        session = _Session(longer, longer.arms[0], 0)
-        (longer.directory / STOP_FILE).touch()  # the extension stops at its first step
-        try:
-            assert session.run() == "stopped"
-        finally:
-            session.close()
-        write_report(longer)
+    built = exp2_smoke(tmp_path / "experiment", 0)  # with the smoke preset's robustness evaluation
+    base = dataclasses.replace(built, final_evaluations={**built.final_evaluations, "p": WritingProbe()})
+    first = dataclasses.replace(base, chunks=1)
+    assert run_job(first, "with_reference", 0)["status"] == "finished"
+    folder = first.run_dir(first.arms[0], 0)
+    outputs = ("final.json", "probe.txt", "robustness.json", "robustness.png")
+    assert all((folder / name).is_file() for name in outputs) and (folder / "probe.txt").read_text() == "150"
+    assert json.loads((folder / "timing.json").read_text())["final_eval_seconds"] >= 0.3  # the probe's sleep
+    write_report(first)
+    plot = first.directory / "robustness.png"
+    assert plot.is_file()
+    longer = dataclasses.replace(base, chunks=3)
+    session = _Session(longer, longer.arms[0], 0)
+    (longer.directory / STOP_FILE).touch()  # the extension stops at its first step
+    try:
+        assert session.run() == "stopped"
     finally:
-        sys.path.remove(str(BENCHMARKS))
+        session.close()
+    write_report(longer)
     assert not any((folder / name).exists() for name in outputs)
     assert not plot.exists()  # no run has a report now, so neither has the experiment
 
@@ -214,22 +222,15 @@ def probe_evaluation(policy) -> dict[str, float]:
     return {"steps": policy.steps, "action_0": float(action[0]), "seed": policy.seed}
 
 
-def test_final_evaluations_plug_in(tmp_path):
+def test_final_evaluations_plug_in(tmp_path, harness):
     """A final evaluation gets each trained policy; its metrics reach final.json, metrics.json and the table."""
-    sys.path.insert(0, str(BENCHMARKS))
-    try:
-        import exp2_sac_reference as exp2
-        from harness.config import parse
-        from harness.report import write_report
-        from harness.run import run_job
+    from harness.report import write_report
+    from harness.run import run_job
 
-        args = parse(exp2.Args, exp2.PRESETS, ["--preset", "smoke", "--seeds", "3", "--arms", "with_reference"])
-        base = exp2.build(args, tmp_path / "experiment", 1)
-        experiment = dataclasses.replace(base, chunks=1, final_evaluations={"probe": probe_evaluation})
-        result = run_job(experiment, "with_reference", 3)
-        report = write_report(experiment)
-    finally:
-        sys.path.remove(str(BENCHMARKS))
+    base = exp2_smoke(tmp_path / "experiment", 3)
+    experiment = dataclasses.replace(base, chunks=1, final_evaluations={"probe": probe_evaluation})
+    result = run_job(experiment, "with_reference", 3)
+    report = write_report(experiment)
     assert result["status"] == "finished" and result["steps"] == 150
     final = json.loads((experiment.run_dir(experiment.arms[0], 3) / "final.json").read_text())
     assert final["probe"]["steps"] == 150 and final["probe"]["seed"] == 3
@@ -251,23 +252,16 @@ def test_final_evaluations_plug_in(tmp_path):
         ({"status": "failed", "steps": 150}, "failed"),
     ],
 )
-def test_abandoned_runs_say_so(tmp_path, written, reported):
+def test_abandoned_runs_say_so(tmp_path, harness, written, reported):
     """After a second Ctrl-C each run reports how it ended, and an interrupted one "abandoned", not "running"."""
-    sys.path.insert(0, str(BENCHMARKS))
-    try:
-        import exp2_sac_reference as exp2
-        from harness.config import parse
-        from harness.grid import _abandoned
-        from harness.run import write_json
+    from harness.grid import _abandoned
+    from harness.run import write_json
 
-        args = parse(exp2.Args, exp2.PRESETS, ["--preset", "smoke", "--seeds", "0", "--arms", "with_reference"])
-        experiment = exp2.build(args, tmp_path / "experiment", 1)
-        run_dir = experiment.run_dir(experiment.arms[0], 0)
-        if written is not None:
-            run_dir.mkdir(parents=True)
-            write_json(run_dir / "status.json", written)
-        result = _abandoned(experiment, ("with_reference", 0))
-    finally:
-        sys.path.remove(str(BENCHMARKS))
+    experiment = exp2_smoke(tmp_path / "experiment", 0)
+    run_dir = experiment.run_dir(experiment.arms[0], 0)
+    if written is not None:
+        run_dir.mkdir(parents=True)
+        write_json(run_dir / "status.json", written)
+    result = _abandoned(experiment, ("with_reference", 0))
     assert result["status"] == reported
     assert result["steps"] == (written or {}).get("steps", 0)
