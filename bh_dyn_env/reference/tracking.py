@@ -124,6 +124,10 @@ class ReferenceTracker:
         return error.dot(self._groups)
 
     def targets(self, k: int) -> dict[str, np.ndarray]:
-        """The targets of sample ``k`` for ``info``, in an array of their own."""
+        """The targets of sample ``k`` for ``info``, in an array of their own.
+
+        Not views of the tables, which would be cheaper: Gymnasium's env checker requires that no
+        two calls return data that share an object, since users keep what they are given.
+        """
         row = self._rows[k].copy()
         return {"reference_com": row[0:3], "reference_feet": row[3:9].reshape(2, 3), "reference_joints": row[9:]}
