@@ -1,10 +1,10 @@
 """Performance of bh-dyn-env, side by side with its physics floor and Gymnasium's Humanoid-v5.
 
 Prints, from one run: environment steps/s (unwrapped and through ``make``) against the physics
-floor (the same actions from the same states through raw ``mj_step(nstep=frame_skip)``, the
-envs and the floor taking turns every 100 steps), reference generation time, ``import`` +
-``make`` time, vector-env throughput with 1 and 2 processes, SB3 SAC training steps/s, and the
-peak memory of one environment. Every timing is the median of repeated runs, with min and max.
+floor (the same actions from the same states through raw ``mj_step(nstep=frame_skip)``),
+reference generation time, ``import`` + ``make`` time, vector-env throughput with 1 and 2
+processes, SB3 SAC training steps/s, and the peak memory of one environment. Every timing is
+the median of repeated runs, with min and max.
 
     python benchmarks/perf_env.py                 # full sizes (a few minutes on 2 cores)
     python benchmarks/perf_env.py --quick         # tiny sizes, a smoke check of the script
@@ -24,7 +24,6 @@ import subprocess
 import sys
 import textwrap
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -45,8 +44,6 @@ TARGETS = {
     "SAC bh-dyn-v0 / Humanoid-v5": (">=", 0.95),
     "one env peak RSS (MB)": ("<=", 150.0),
 }
-Run = Callable[[int, int], float]  # run(start, stop): seconds for those steps of a workload
-CHUNK = 100  # steps each run takes in turn when the env and its floor alternate (about 10 ms)
 
 
 @dataclass
@@ -112,67 +109,36 @@ def record_workload(env_id: str, steps: int, seed: int = 0):
     return actions, resets, final
 
 
-def env_runner(env: gym.Env, actions: np.ndarray, resets: dict) -> tuple[Run, mujoco.MjData]:
-    """``run(start, stop)``, which steps ``env`` through those steps of the workload and returns the
-    seconds, and the MjData it moves. Step 0 starts from the seeded reset the workload was recorded with."""
+def time_env(env: gym.Env, actions: np.ndarray, resets: dict) -> tuple[float, np.ndarray]:
+    """Seconds to step ``env`` through the workload, and its final qpos."""
     step, reset = env.step, env.reset
-
-    def run(start: int, stop: int) -> float:
-        if start == 0:
-            reset(seed=resets[0][0])  # the generator state the workload was recorded with
-        begin = time.perf_counter()
-        for k in range(start, stop):
-            if k and k in resets:
-                reset()
-            step(actions[k])
-        return time.perf_counter() - begin
-
-    return run, env.unwrapped.data
+    env.reset(seed=resets[0][0])  # the generator state the workload was recorded with
+    start = time.perf_counter()
+    for k, action in enumerate(actions):
+        if k in resets and k:
+            reset()
+        step(action)
+    elapsed = time.perf_counter() - start
+    return elapsed, env.unwrapped.data.qpos.copy()
 
 
-def floor_runner(env: gym.Env, actions: np.ndarray, resets: dict) -> tuple[Run, mujoco.MjData]:
-    """``run(start, stop)`` for raw mj_step through the same actions from the same states, on an
-    MjData of its own (so that it can alternate with the environment's), and that MjData."""
+def time_floor(env: gym.Env, actions: np.ndarray, resets: dict) -> tuple[float, np.ndarray]:
+    """Seconds for raw mj_step through the same actions from the same states, and the final qpos."""
     base = env.unwrapped
-    model, n = base.model, base.frame_skip
-    data = mujoco.MjData(model)
+    model, data, n = base.model, base.data, base.frame_skip
     low, high = base.action_space.low.astype(np.float64), base.action_space.high.astype(np.float64)
     controls = np.clip(actions, low, high)  # what the environment applies
-    qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl  # bound once: each MjData attribute access builds an array
     mj_step, mj_reset, mj_forward = mujoco.mj_step, mujoco.mj_resetData, mujoco.mj_forward
-
-    def run(start: int, stop: int) -> float:
-        begin = time.perf_counter()
-        for k in range(start, stop):
-            if k in resets:
-                mj_reset(model, data)
-                qpos[:], qvel[:] = resets[k][1], resets[k][2]
-                mj_forward(model, data)
-            ctrl[:] = controls[k]
-            mj_step(model, data, nstep=n)
-        return time.perf_counter() - begin
-
-    return run, data
-
-
-def time_whole(runner, env: gym.Env, actions: np.ndarray, resets: dict) -> tuple[float, np.ndarray]:
-    """Seconds for ``runner`` (:func:`env_runner` or :func:`floor_runner`) through the whole workload
-    at once, and the final qpos."""
-    run, data = runner(env, actions, resets)
-    return run(0, len(actions)), data.qpos.copy()
-
-
-def interleaved(runs: dict[str, Run], steps: int) -> dict[str, float]:
-    """Seconds of each run over the whole workload, taken ``CHUNK`` steps at a time in an order that
-    rotates every chunk: a neighbour's burst on a shared machine slows every run alike, where whole
-    runs one after another would each meet a different machine."""
-    seconds = dict.fromkeys(runs, 0.0)
-    names = list(runs)
-    for i, start in enumerate(range(0, steps, CHUNK)):
-        turn = i % len(names)
-        for name in names[turn:] + names[:turn]:
-            seconds[name] += runs[name](start, min(start + CHUNK, steps))
-    return seconds
+    start = time.perf_counter()
+    for k, ctrl in enumerate(controls):
+        if k in resets:
+            mj_reset(model, data)
+            data.qpos[:], data.qvel[:] = resets[k][1], resets[k][2]
+            mj_forward(model, data)
+        data.ctrl[:] = ctrl
+        mj_step(model, data, nstep=n)
+    elapsed = time.perf_counter() - start
+    return elapsed, data.qpos.copy()
 
 
 def env_throughput(args: Args) -> dict:
@@ -182,17 +148,16 @@ def env_throughput(args: Args) -> dict:
         unwrapped = mo_gym.make(env_id).unwrapped
         # gym.make as users call it; MO-Gymnasium's make only drops the scalar-reward checker.
         made = (mo_gym.make if env_id.startswith("mo-") else gym.make)(env_id)
-        times = {"floor": [], "unwrapped": [], "make": []}
+        times = {"unwrapped": [], "make": [], "floor": []}
         for _ in range(args.repeats):
-            runners = {
-                "floor": floor_runner(unwrapped, actions, resets),
-                "unwrapped": env_runner(unwrapped, actions, resets),
-                "make": env_runner(made, actions, resets),
-            }
-            seconds = interleaved({name: run for name, (run, _) in runners.items()}, len(actions))
-            for name, (_, data) in runners.items():
-                assert np.array_equal(data.qpos, final), f"{env_id} {name}: the workload did not replay"
-                times[name].append(len(actions) / seconds[name])
+            # The floor runs right before the env, so each ratio compares like machine states.
+            elapsed, qpos = time_floor(unwrapped, actions, resets)
+            assert np.array_equal(qpos, final), f"{env_id} floor: not the same states as the environment"
+            times["floor"].append(len(actions) / elapsed)
+            for name, env in (("unwrapped", unwrapped), ("make", made)):
+                elapsed, qpos = time_env(env, actions, resets)
+                assert np.array_equal(qpos, final), f"{env_id} {name}: the workload did not replay"
+                times[name].append(len(actions) / elapsed)
         results[env_id] = {name: summary(v) for name, v in times.items()}
         for name in ("unwrapped", "make"):
             ratios = [e / f for e, f in zip(times[name], times["floor"], strict=True)]
@@ -210,7 +175,7 @@ def profile_step(args: Args) -> dict:
     actions, resets, _ = record_workload("bh-dyn-v0", args.steps)
     env = mo_gym.make("bh-dyn-v0").unwrapped
     profile = cProfile.Profile()
-    profile.runcall(time_whole, env_runner, env, actions, resets)
+    profile.runcall(time_env, env, actions, resets)
     table = io.StringIO()
     pstats.Stats(profile, stream=table).sort_stats("tottime").print_stats(15)
     return {"steps": args.steps, "table": table.getvalue()}

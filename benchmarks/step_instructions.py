@@ -32,8 +32,8 @@ import perf_env
 actions, resets, _ = perf_env.record_workload("bh-dyn-v0", {workload})
 env = mo_gym.make("bh-dyn-v0").unwrapped
 n = {steps}
-runner = perf_env.env_runner if {mode!r} == "env" else perf_env.floor_runner
-perf_env.time_whole(runner, env, actions[:n], {{k: v for k, v in resets.items() if k <= n}})
+run = perf_env.time_env if {mode!r} == "env" else perf_env.time_floor
+run(env, actions[:n], {{k: v for k, v in resets.items() if k <= n}})
 """
 
 

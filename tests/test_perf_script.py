@@ -89,31 +89,6 @@ def test_perf_script_runs_only_the_sections_asked_for(tmp_path):
     assert list(json.loads(out.read_text())) == ["env", "profile"]
 
 
-def test_env_and_floor_take_turns_over_the_whole_workload(monkeypatch):
-    """interleaved() gives every run each chunk of the workload once, in order, the first turn
-    rotating from chunk to chunk, and adds up each run's seconds."""
-    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
-    import perf_env
-
-    calls = []
-
-    def timed(name):
-        def run(start, stop):
-            calls.append((name, start, stop))
-            return 0.25
-
-        return run
-
-    steps = 2 * perf_env.CHUNK + 7
-    seconds = perf_env.interleaved({name: timed(name) for name in ("floor", "unwrapped", "make")}, steps)
-    chunks = [(0, perf_env.CHUNK), (perf_env.CHUNK, 2 * perf_env.CHUNK), (2 * perf_env.CHUNK, steps)]
-    for name in ("floor", "unwrapped", "make"):
-        assert [(start, stop) for who, start, stop in calls if who == name] == chunks
-    assert [who for who, _, _ in calls] == ["floor", "unwrapped", "make", "unwrapped", "make", "floor",
-                                            "make", "floor", "unwrapped"]  # fmt: skip
-    assert seconds == {"floor": 0.75, "unwrapped": 0.75, "make": 0.75}
-
-
 def test_action_noise_script_measures_the_applied_noise():
     """benchmarks/action_noise_stats.py reads the noise from data.ctrl: its ratios are near 1."""
     script = [sys.executable, str(ROOT / "benchmarks" / "action_noise_stats.py"), "--env-ids", "bh-dyn-v0"]
