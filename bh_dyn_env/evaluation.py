@@ -490,8 +490,12 @@ def _load_sb3(path: str, algo: str) -> Any:
         raise ValueError(f"--algo {algo!r} is not a Stable-Baselines3 algorithm")
     try:
         return algorithm.load(path, device="cpu")
-    except (AttributeError, KeyError, TypeError, ValueError) as error:  # SB3's, for another file or algorithm
-        raise ValueError(f"{path} is not a {algorithm.__name__} model (is --algo right?): {error}") from error
+    # SB3's, for another file or algorithm; a zip without SB3's data (a CAPQL checkpoint) fails an assert
+    except (AssertionError, AttributeError, KeyError, TypeError, ValueError) as error:
+        raise ValueError(
+            f"{path} is not a {algorithm.__name__} model (is --algo right? this command loads Stable-Baselines3 "
+            f"models; a CAPQL agent is evaluated from Python with evaluate(agent, weights=...)): {error}"
+        ) from error
 
 
 def _json_object(text: str) -> dict[str, Any]:

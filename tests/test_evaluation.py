@@ -428,6 +428,19 @@ def test_evaluation_command_names_bad_options(arguments, message, tmp_path, caps
     assert not (tmp_path / "out").exists()
 
 
+def test_evaluation_command_names_a_zip_that_is_no_sb3_model(tmp_path, capsys):
+    """A zip without SB3's data, such as the torch.save archive of a CAPQL checkpoint, is named with the way
+    to evaluate CAPQL; SB3's loader fails an assert on it (a traceback before)."""
+    torch = pytest.importorskip("torch")
+    checkpoint = tmp_path / "capql.tar"
+    torch.save({"actor_state_dict": {}}, checkpoint)
+    with pytest.raises(SystemExit) as stopped:
+        evaluation_main(["--policy", str(checkpoint), "--seeds", "1", "--max-steps", "5", "--out", str(tmp_path / "o")])
+    error = " ".join(capsys.readouterr().err.split())
+    assert stopped.value.code == 2 and f"{checkpoint} is not a SAC model" in error
+    assert "evaluate(agent, weights=...)" in error
+
+
 def test_evaluation_command(tmp_path):
     """`python -m bh_dyn_env.evaluation` writes the JSON and the plot and prints the table."""
     out = tmp_path / "rob"
