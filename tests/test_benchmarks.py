@@ -389,6 +389,14 @@ def test_summary_cells_say_how_many_seeds_have_a_figure():
     assert _cell({"mean": None, "std": None, "n": 0}, seeds=2) == "n/a"
 
 
+def test_counts_in_titles_are_singular_for_one():
+    """The summary's title and the start-up line say "1 seed", "1 run", not "1 seeds"."""
+    load_script("exp2_sac_reference")
+    from harness.report import count
+
+    assert [count(n, "seed") for n in (0, 1, 2)] == ["0 seeds", "1 seed", "2 seeds"]
+
+
 def test_resume_refuses_another_scripts_experiment(smoke_root):
     """Exp. 4's script does not resume (or rewrite the report of) an Exp. 2 folder: it names the folder's script."""
     _, exp2_folder = smoke("exp2_sac_reference", smoke_root)

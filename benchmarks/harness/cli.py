@@ -30,7 +30,7 @@ from harness.config import (
 from harness.envs import make_env
 from harness.grid import run_grid
 from harness.pareto import check_cost, resolve_front
-from harness.report import write_report
+from harness.report import count, write_report
 from harness.spec import ArmSpec, Experiment, FinalEvaluation
 
 Build = Callable[[Args, Path, int], Experiment]
@@ -251,7 +251,8 @@ def _announce(experiment: Experiment, args: ExperimentArgs) -> None:
     runs = len(experiment.arms) * len(experiment.seeds)
     print(f"{experiment.title}")
     print(
-        f"{args.preset} preset: {len(experiment.arms)} arms x {len(experiment.seeds)} seeds = {runs} runs of "
+        f"{args.preset} preset: {count(len(experiment.arms), 'arm')} x {count(len(experiment.seeds), 'seed')} = "
+        f"{count(runs, 'run')} of "
         f"{experiment.total_steps:,} steps ({experiment.chunks} x {experiment.chunk_steps:,}), "
         f"backend {args.backend}, W&B {experiment.wandb_mode}"
     )

@@ -223,6 +223,11 @@ def _cell(spread: Mapping[str, Any], seeds: int, digits: int = 4) -> str:
     return text if spread["n"] >= seeds else f"{text} ({spread['n']} of {seeds} seeds)"
 
 
+def count(n: int, noun: str) -> str:
+    """``n`` and ``noun``, plural unless ``n`` is 1: "1 seed", "3 seeds"."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 def _in_minutes(seconds: Mapping[str, Any]) -> dict[str, Any]:
     """A spread of seconds in minutes; a run without timing (not started, or failed) has none."""
     return {k: v / 60 if k != "n" and v is not None else v for k, v in seconds.items()}
@@ -232,7 +237,7 @@ def summary_table(experiment: Experiment, metrics: Mapping[str, Any]) -> str:
     """A Markdown table: per arm the final figures, mean ± sample std over seeds."""
     window = experiment.final_window
     lines = [
-        f"{experiment.title} ({experiment.preset} preset, {len(experiment.seeds)} seeds, "
+        f"{experiment.title} ({experiment.preset} preset, {count(len(experiment.seeds), 'seed')}, "
         f"{experiment.total_steps:,} steps per run; final figures over the last {window:.0%} of each run, "
         "mean ± sample std over seeds)",
         "",
