@@ -390,7 +390,7 @@ def test_summary_cells_say_how_many_seeds_have_a_figure():
 
 
 def test_counts_in_titles_are_singular_for_one():
-    """The summary's title and the start-up line say "1 seed", "1 run", not "1 seeds"."""
+    """count, which the summary's title and the start-up line use, says "1 seed", not "1 seeds"."""
     load_script("exp2_sac_reference")
     from harness.report import count
 
