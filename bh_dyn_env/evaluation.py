@@ -493,8 +493,8 @@ def _load_sb3(path: str, algo: str) -> Any:
     # SB3's, for another file or algorithm; a zip without SB3's data (a CAPQL checkpoint) fails an assert
     except (AssertionError, AttributeError, KeyError, TypeError, ValueError) as error:
         raise ValueError(
-            f"{path} is not a {algorithm.__name__} model (is --algo right? this command loads Stable-Baselines3 "
-            f"models; a CAPQL agent is evaluated from Python with evaluate(agent, weights=...)): {error}"
+            f"{path} is not a {algorithm.__name__} model (is --algo right?): {error}. This command loads "
+            "Stable-Baselines3 models; a CAPQL agent is evaluated from Python with evaluate(agent, weights=...)"
         ) from error
 
 
