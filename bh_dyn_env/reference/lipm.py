@@ -184,9 +184,9 @@ def _local_frame(
     return to_local, origin, feet0, com0
 
 
-def _phase_samples(gait: GaitParameters, dt: float, zc: float, n_steps: int) -> tuple[int, int, int]:
-    """Samples in the launch, each single support and each double support, or a ValueError naming
-    the durations when the plan would be too long or the pendulum's closed form fails."""
+def _phase_samples(gait: GaitParameters, dt: float, zc: float, n_steps: int) -> tuple[int, int, int, int]:
+    """Samples in the launch, each single support, each double support and the whole plan, or a
+    ValueError naming the durations when the plan would be too long or the pendulum's closed form fails."""
     n_launch = _samples(gait.launch_duration, dt, "launch_duration")
     n_single = _samples(gait.single_support, dt, "single_support")
     n_double = _samples(gait.double_support, dt, "double_support")
@@ -205,7 +205,7 @@ def _phase_samples(gait: GaitParameters, dt: float, zc: float, n_steps: int) -> 
             f"GaitParameters single_support={T:.6g} s lasts {constants:.3g} LIPM time constants "
             f"sqrt(com_height / gravity) = sqrt({zc:.6g} / {gait.gravity:.6g}); the plan needs {low} to {high}"
         )
-    return n_launch, n_single, n_double
+    return n_launch, n_single, n_double, n_total
 
 
 def _com_height(n_total: int, n_launch: int, dt: float, z0: float, zc: float) -> tuple[np.ndarray, ...]:
@@ -328,8 +328,7 @@ def plan_gait(
         )
     omega = math.sqrt(gait.gravity / zc)
     n_steps = 4  # two transition steps, then one period of two steps
-    n_launch, n_single, n_double = _phase_samples(gait, dt, zc, n_steps)
-    n_total = n_launch + n_steps * (n_single + n_double)
+    n_launch, n_single, n_double, n_total = _phase_samples(gait, dt, zc, n_steps)
     T, Td, TL = n_single * dt, n_double * dt, n_launch * dt
     pendulum = _Pendulum(omega, T)
     half_t = math.tanh(omega * T / 2)
