@@ -536,6 +536,9 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
         "--conditions", nargs="+", choices=names, help="conditions to run; all of those for --env if not given"
     )
     parser.add_argument("--out", type=Path, default=Path("robustness"), help="output folder")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace the results of an earlier evaluation in --out"
+    )
     args = parser.parse_args(argv)
     for option, value in (("--seeds", args.seeds), ("--max-steps", args.max_steps)):
         if value < 1:
@@ -567,15 +570,23 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
         args.out.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError) as error:
         parser.error(f"--out {args.out} cannot be a folder: {error}")
+    outputs = args.out / "robustness.json", args.out / "robustness.png"
+    earlier = [path.name for path in outputs if path.exists()]
+    if earlier and not args.overwrite:  # a second policy evaluated into the same folder must not erase the first
+        parser.error(
+            f"--out {args.out} holds {' and '.join(earlier)} of an earlier evaluation: "
+            "choose another --out, or pass --overwrite to replace them"
+        )
     try:
         report = evaluate(policy, args.env, conditions, range(args.seeds), args.max_steps, env_kwargs=args.env_kwargs)
     except ValueError as error:  # anything else evaluate refuses
         parser.error(str(error))
-    written = [report.save_json(args.out / "robustness.json")]
+    written = [report.save_json(outputs[0])]
     print(report.table())
     try:
-        written.append(report.plot(args.out / "robustness.png"))
+        written.append(report.plot(outputs[1]))
     except ImportError as error:  # the environments' own install has no matplotlib; the results stand
+        outputs[1].unlink(missing_ok=True)  # an overwritten folder must not pair the new JSON with an old plot
         print(f"\nno plot: {error}")
     print(f"\nwrote {' and '.join(map(str, written))}")
     return report

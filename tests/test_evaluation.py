@@ -467,6 +467,7 @@ def test_evaluation_command_env_kwargs(tmp_path, capsys):
         "nominal",
         "--out",
         str(tmp_path),
+        "--overwrite",
     ]
     assert evaluation_main(common).conditions[0].summary()["survival_rate"] == 1.0
     report = evaluation_main([*common, "--env-kwargs", '{"healthy_z_range": [2.0, 3.0]}'])
@@ -479,6 +480,28 @@ def test_evaluation_command_env_kwargs(tmp_path, capsys):
         with pytest.raises(SystemExit):
             evaluation_main([*common, option, "0"])
         assert f"{option} must be a positive integer" in capsys.readouterr().err
+
+
+def test_evaluation_command_keeps_an_earlier_evaluation(tmp_path, capsys):
+    """A second evaluation into the same --out stops before its episodes and leaves the first results as they
+    were; --overwrite replaces them, and a run without matplotlib leaves no plot of the earlier results."""
+    out = tmp_path / "rob"
+    first = ["--policy", "zero", "--seeds", "1", "--max-steps", "20", "--conditions", "nominal", "--out", str(out)]
+    evaluation_main(first)
+    written = (out / "robustness.json").read_text()
+    second = [*first[:7], "nominal", "mass_1.2", "--out", str(out)]
+    with pytest.raises(SystemExit) as stopped:
+        evaluation_main(second)
+    error = " ".join(capsys.readouterr().err.split())
+    assert stopped.value.code == 2 and "holds robustness.json and robustness.png of an earlier evaluation" in error
+    assert (out / "robustness.json").read_text() == written
+    evaluation_main([*second, "--overwrite"])
+    assert set(json.loads((out / "robustness.json").read_text())["conditions"]) == {"nominal", "mass_1.2"}
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setitem(sys.modules, "matplotlib", None)
+        report = evaluation_main([*first, "--overwrite"])
+    assert json.loads((out / "robustness.json").read_text()) == json.loads(json.dumps(report.to_dict()))
+    assert not (out / "robustness.png").exists()
 
 
 def test_evaluation_command_names_a_model_of_another_algorithm(tmp_path, capsys):
