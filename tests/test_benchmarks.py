@@ -79,8 +79,13 @@ def run_dirs(folder: Path, arm: str) -> list[Path]:
     return sorted(d for d in (folder / "runs").iterdir() if f"-{arm}__" in d.name)
 
 
+def final_window(episodes: list[dict[str, str]], steps: int, share: float) -> list[dict[str, str]]:
+    """The complete episodes that ended in the last ``share`` of ``steps``."""
+    return [e for e in episodes if e["end"] != "cut" and steps * (1 - share) < int(e["step"]) <= steps]
+
+
 def final_window_mean(episodes: list[dict[str, str]], key: str, steps: int, share: float) -> float:
-    values = [float(e[key]) for e in episodes if e["end"] != "cut" and steps * (1 - share) < int(e["step"]) <= steps]
+    values = [float(e[key]) for e in final_window(episodes, steps, share)]
     return float(np.mean(values)) if values else math.nan
 
 
@@ -144,7 +149,8 @@ def test_smoke_losses_are_logged_from_the_libraries(name, smoke_root):
 
 @pytest.mark.parametrize("name", SCRIPTS)
 def test_smoke_metrics_match_the_logs(name, smoke_root):
-    """metrics.json's final figures are those of the logged episodes in the final window."""
+    """metrics.json's final figures are those of the logged episodes in the final window, and it counts both
+    the run's complete episodes and those the figures average."""
     _, folder = smoke(name, smoke_root)
     metrics = json.loads((folder / "metrics.json").read_text())
     assert metrics["complete"] is True
@@ -156,6 +162,8 @@ def test_smoke_metrics_match_the_logs(name, smoke_root):
             episodes = rows(run / "episodes.csv")
             seed = run.name.split("__")[2]
             recorded = entry["seeds"][seed]
+            assert recorded["episodes"] == sum(e["end"] != "cut" for e in episodes)
+            assert recorded["final_episodes"] == len(final_window(episodes, SMOKE_STEPS, metrics["final_window"]))
             length = final_window_mean(episodes, "length", SMOKE_STEPS, metrics["final_window"])
             reward = final_window_mean(episodes, "return", SMOKE_STEPS, metrics["final_window"])
             if math.isnan(length):  # no episode ended in the window: no figure rather than a made-up one

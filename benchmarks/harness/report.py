@@ -96,6 +96,7 @@ def run_metrics(run: RunData, final_window: float) -> dict[str, Any]:
         "status": run.status,
         "steps": run.steps,
         "episodes": len(run.complete_episodes()),
+        "final_episodes": len(episodes),  # those the final figures average
         "episode_length": _mean([e["length"] for e in episodes]),
         "episodic_reward": _mean([e["return"] for e in episodes]),
     }
