@@ -422,21 +422,34 @@ def test_card_has_every_section(env_id):
 
 @pytest.mark.parametrize("env_id", bh_dyn_env.ENV_IDS)
 def test_card_arguments_match_signature(env_id):
-    """Every keyword of the constructor is in the Arguments table with its default."""
-    cls = bh_docs.env_class(env_id)
+    """Every keyword of the constructor (for the MO classes, which pass ``**kwargs`` on, their scalar base's) is
+    in the Arguments table with its default."""
     documented = {}
     for card in _card_chain(env_id):
         for table in bh_docs.markdown_tables(bh_docs.card_sections(card).get("Arguments", "")):
             for row in table:
                 documented.setdefault(row.get("Parameter", "").strip("`"), row)
-    for name, parameter in inspect.signature(cls.__init__).parameters.items():
-        if name == "self" or parameter.kind in (parameter.VAR_KEYWORD, parameter.VAR_POSITIONAL):
-            continue
+    parameters = _named_parameters(bh_docs.env_class(env_id))
+    assert parameters, f"{env_id}: no constructor in its class chain names its arguments"
+    for name, parameter in parameters.items():
         assert name in documented, f"{env_id}: argument {name} is not in the card's Arguments table"
         default = parameter.default
         shown = documented[name].get("Default", "").strip("`")
         if isinstance(default, bool | int | float | str) and not isinstance(default, np.ndarray):
             assert _same_value(shown, default), f"{env_id}: {name} defaults to {default!r}, the card says {shown}"
+
+
+def _named_parameters(cls: type) -> dict[str, inspect.Parameter]:
+    """The named arguments of the first ``__init__`` in the class chain that has any."""
+    for klass in cls.__mro__:
+        parameters = {
+            name: parameter
+            for name, parameter in inspect.signature(klass.__init__).parameters.items()
+            if name != "self" and parameter.kind not in (parameter.VAR_KEYWORD, parameter.VAR_POSITIONAL)
+        }
+        if parameters:
+            return parameters
+    return {}
 
 
 def _same_value(shown: str, default) -> bool:

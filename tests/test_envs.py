@@ -131,11 +131,14 @@ def test_reward_space(env_id):
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_pickle_round_trip(env_id):
     """A pickled env restores with the same arguments and reproduces the same rollout."""
-    env = make(env_id)
+    env = make(env_id, **WEIGHTS)
     clone = pickle.loads(pickle.dumps(env))
-    for (o1, r1, _, _), (o2, r2, _, _) in zip(rollout(env, 3, 20), rollout(clone, 3, 20), strict=True):
+    steps = list(zip(rollout(env, 3, 20), rollout(clone, 3, 20), strict=True))
+    for (o1, r1, _, _), (o2, r2, _, _) in steps:
         np.testing.assert_array_equal(o1, o2)
         np.testing.assert_array_equal(r1, r2)
+    first_info = steps[1][1][3]
+    assert first_info["reward_survive"] == WEIGHTS["healthy_reward"]  # the clone's own weight, not the default
     env.close()
     clone.close()
 
@@ -187,7 +190,8 @@ def whole_body_com(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
 @pytest.mark.parametrize("efficiency_form", ["bounded", "paper"])
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_reward_terms_follow_the_card(env_id, efficiency_form):
-    """Each reward_* term, recomputed from MjData, the reference and the card's formulas, matches info."""
+    """Each reward_* term, recomputed from MjData, the reference and the card's formulas, matches info, and so do
+    the CoM, position and velocity entries."""
     w = WEIGHTS
     env = make(env_id, efficiency_form=efficiency_form, **w)
     base = env.unwrapped
@@ -231,6 +235,9 @@ def test_reward_terms_follow_the_card(env_id, efficiency_form):
         for key, value in expected.items():
             assert info[key] == pytest.approx(value, rel=1e-9, abs=1e-12), (key, k)
         np.testing.assert_allclose(info["tracking_error"], squared_errors, rtol=1e-9, atol=1e-15)
+        np.testing.assert_allclose(info["com"], com, rtol=0, atol=1e-12)
+        assert (info["x_position"], info["y_position"]) == (data.qpos[0], data.qpos[1])
+        assert (info["x_velocity"], info["y_velocity"]) == pytest.approx((dx / dt, dy / dt), rel=1e-9, abs=1e-12)
         if terminated:
             break
     assert k >= 10 and info["reward_survive"] == (0.0 if terminated else w["healthy_reward"])
@@ -343,17 +350,20 @@ def test_bad_action_raises(env_id, case):
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
-def test_out_of_range_action_is_clipped(env_id):
-    """Out-of-range actions act, and are costed, as the clipped action."""
+@pytest.mark.parametrize("bound", ["low", "high"])
+def test_out_of_range_action_is_clipped(env_id, bound):
+    """Out-of-range actions, beyond either bound, act and are costed as the clipped action."""
     env_a, env_b = make(env_id), make(env_id)
-    high = env_a.action_space.high
+    space = env_a.action_space
+    edge = getattr(space, bound)
+    beyond = edge + 4 * (edge - (space.low + space.high) / 2)
     env_a.reset(seed=0)
     env_b.reset(seed=0)
-    obs_a, _, _, _, info_a = env_a.step(5 * high)
-    obs_b, _, _, _, info_b = env_b.step(high)
+    obs_a, _, _, _, info_a = env_a.step(beyond)
+    obs_b, _, _, _, info_b = env_b.step(edge)
     np.testing.assert_array_equal(obs_a, obs_b)
-    assert info_a["reward_ctrl"] == info_b["reward_ctrl"] == pytest.approx(-0.1 * float(high @ high))
-    assert np.all(np.abs(env_a.unwrapped.data.ctrl) <= high)
+    assert info_a["reward_ctrl"] == info_b["reward_ctrl"] == pytest.approx(-0.1 * float(edge @ edge))
+    np.testing.assert_array_equal(env_a.unwrapped.data.ctrl, edge)
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -441,7 +451,7 @@ def test_reset_observation_holds_contact_forces(env_id):
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_constructor_argument_errors(env_id):
-    """Bad keyword values raise a ValueError naming the argument."""
+    """Bad keyword values raise a ValueError naming the argument and the value it was given."""
     cases = [
         ("efficiency_form", "fancy"),
         ("efficiency_epsilon", 0.0),
@@ -472,8 +482,9 @@ def test_constructor_argument_errors(env_id):
         ("height", 2.5),
     ]
     for name, value in cases:
-        with pytest.raises(ValueError, match=name):
+        with pytest.raises(ValueError, match=name) as raised:
             gym.make(env_id, **{name: value})
+        assert repr(value) in str(raised.value), (name, value, str(raised.value))
 
 
 def test_gait_keyword_accepts_fields():
@@ -522,7 +533,8 @@ def test_make_by_module_path_without_import():
 
 
 def test_rgb_render_follows_robot():
-    """rgb_array renders frames, from a camera that keeps its offset to the robot's CoM."""
+    """rgb_array renders frames, by default from the model's track camera, which keeps its offset to the
+    robot's CoM."""
     import mujoco
 
     env = gym.make("bh-dyn-v0", render_mode="rgb_array", width=64, height=48)
@@ -531,6 +543,7 @@ def test_rgb_render_follows_robot():
     assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8 and frame.std() > 0
     base = env.unwrapped
     camera = base.model.camera("track").id
+    assert base.mujoco_renderer.camera_id == camera
     offset = base.data.cam_xpos[camera] - base.data.subtree_com[1]
     base.data.qpos[1] += 2.0
     mujoco.mj_forward(base.model, base.data)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 import warnings
@@ -50,12 +51,33 @@ def make(name: str) -> gym.Env:
     return WRAPPERS[name](gym.make("bh-dyn-v0", **kwargs))
 
 
+def perturbation_draw(name: str, seed: int) -> np.ndarray:
+    """What a perturbation drew after ``reset(seed=seed)``: the model fields it scales or shapes, and against
+    an unperturbed twin (which draws the same reset noise) the noise on the first observation and the first
+    kick. Only the perturbation's own draws: the state, which the env's reset noise moves, is left out."""
+    kwargs = {"xml_file": "scene_rough.xml"} if name == "rough" else {}
+    env, twin = make(name), gym.make("bh-dyn-v0", **kwargs)
+    obs, clean = env.reset(seed=seed)[0], twin.reset(seed=seed)[0]
+    noise = obs - clean if name == "obs_noise" else np.zeros(0)
+    kick = np.zeros(0)
+    if name == "push":
+        zero = np.zeros(env.action_space.shape, dtype=np.float32)
+        for _ in range(env.interval_steps):
+            env.step(zero)
+            twin.step(zero)
+        kick = env.unwrapped.data.qvel - twin.unwrapped.data.qvel
+    model = env.unwrapped.model
+    return np.concatenate([noise, kick, model.geom_friction[:, 0], model.body_mass, model.hfield_data])
+
+
 @pytest.mark.parametrize("name", WRAPPERS)
 def test_perturbation_reproducible_under_seed(name):
-    """The same reset seed reproduces a perturbed run exactly; another seed changes it."""
-    first, second, other = (trajectory(make(name), seed) for seed in (3, 3, 4))
+    """The same reset seed reproduces a perturbed run exactly; another seed draws another perturbation (not
+    only another start, which the env's own reset noise gives)."""
+    first, second = (trajectory(make(name), seed) for seed in (3, 3))
     np.testing.assert_array_equal(first, second)
-    assert not np.array_equal(first, other)
+    np.testing.assert_array_equal(perturbation_draw(name, 3), perturbation_draw(name, 3))
+    assert not np.allclose(perturbation_draw(name, 3), perturbation_draw(name, 4))
 
 
 @pytest.mark.parametrize("name", WRAPPERS)
@@ -87,8 +109,9 @@ def test_friction_and_mass_scale_model_fields():
     """Fixed scales multiply the nominal fields; ranges sample within them and restore each reset."""
     env = FrictionScale(gym.make("bh-dyn-v0"), scale=0.5)
     nominal = gym.make("bh-dyn-v0").unwrapped.model
-    env.reset(seed=0)
-    np.testing.assert_allclose(env.unwrapped.model.geom_friction[:, 0], 0.5 * nominal.geom_friction[:, 0])
+    for seed in (0, 1):  # scaled from the nominal values at each reset, not compounded
+        env.reset(seed=seed)
+        np.testing.assert_allclose(env.unwrapped.model.geom_friction[:, 0], 0.5 * nominal.geom_friction[:, 0])
     env = MassScale(gym.make("bh-dyn-v0"), scale=(0.8, 1.2))
     for seed in range(3):
         env.reset(seed=seed)
@@ -168,8 +191,8 @@ def test_wrapped_spec_with_array_arguments_round_trips_through_json():
 def test_efficiency_reward_weighs_the_scaled_robot():
     """Under MassScale the efficiency term's M g is the scaled robot's, as the evaluation's cost of transport is."""
     nominal = gym.make("bh-dyn-v0").unwrapped
-    weight = 1.5 * nominal.model.body_subtreemass[nominal._root] * np.linalg.norm(nominal.model.opt.gravity)
-    assert nominal.robot_weight == pytest.approx(weight / 1.5)
+    assert nominal.robot_weight == pytest.approx(33.1 * 9.81, rel=1e-3)  # the card's 33.1 kg
+    weight = 1.5 * nominal.robot_weight
     env = MassScale(gym.make("bh-dyn-v0"), scale=1.5)
     env.reset(seed=0)
     for _ in range(20):
@@ -202,38 +225,47 @@ def test_scales_and_push_accept_arrays_and_any_humanoid():
     assert np.hypot(*push.unwrapped.data.qvel[:2]) > 0.5
 
 
+SCALE = "scale must be a positive number or a (low, high) pair of them, got "
+SIGMA = "sigma must be a number or an array of shape (455,), got "
+ROUGH_SCENE = {"xml_file": "scene_rough.xml"}
+
+
 @pytest.mark.parametrize(
     "factory, message",
     [
-        (lambda: Push(gym.make("bh-dyn-v0"), speed=-1.0), "speed"),
-        (lambda: Push(gym.make("bh-dyn-v0"), interval=0.0), "interval"),
-        (lambda: Push(gym.make("bh-dyn-v0"), root_body="right_foot"), "root_body"),
-        (lambda: Push(gym.make("bh-dyn-v0"), root_body=3), "root_body"),
-        (lambda: Push(gym.make("Humanoid-v5")), "root_body"),
-        (lambda: FrictionScale(gym.make("bh-dyn-v0"), scale=(1.0,)), "scale"),
-        (lambda: FrictionScale(gym.make("bh-dyn-v0"), scale=(1.5, 0.5)), "scale"),
-        (lambda: MassScale(gym.make("bh-dyn-v0"), scale=0.0), "scale"),
-        (lambda: Push(gym.make("bh-dyn-v0"), speed=None), "speed"),
-        (lambda: FrictionScale(gym.make("bh-dyn-v0"), scale="ab"), "scale"),
-        (lambda: MassScale(gym.make("bh-dyn-v0"), scale=(0.9, "1.1")), "scale"),
-        (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma=-0.1), "sigma"),
-        (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma="loud"), "sigma"),
-        (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma=[0.1, 0.2]), "sigma"),
-        (lambda: RoughTerrain(gym.make("bh-dyn-v0")), "scene_rough.xml"),
-        (lambda: RoughTerrain(gym.make("bh-dyn-v0", xml_file="scene_rough.xml"), height=0.5), "height"),
+        (lambda: Push(gym.make("bh-dyn-v0"), speed=-1.0), "speed must be a non-negative number, got -1.0"),
+        (lambda: Push(gym.make("bh-dyn-v0"), interval=0.0), "interval must be a positive number, got 0.0"),
+        (lambda: Push(gym.make("bh-dyn-v0"), root_body="right_foot"), "'right_foot' is not a body with a free joint"),
+        (lambda: Push(gym.make("bh-dyn-v0"), root_body=3), "root_body must be a body name, got 3"),
+        (lambda: Push(gym.make("Humanoid-v5")), "root_body is needed"),
+        (lambda: FrictionScale(gym.make("bh-dyn-v0"), scale=(1.0,)), SCALE + "(1.0,)"),
+        (lambda: FrictionScale(gym.make("bh-dyn-v0"), scale=(1.5, 0.5)), "with low <= high, got (1.5, 0.5)"),
+        (lambda: MassScale(gym.make("bh-dyn-v0"), scale=0.0), SCALE + "0.0"),
+        (lambda: Push(gym.make("bh-dyn-v0"), speed=None), "speed must be a non-negative number, got None"),
+        (lambda: FrictionScale(gym.make("bh-dyn-v0"), scale="ab"), SCALE + "'ab'"),
+        (lambda: MassScale(gym.make("bh-dyn-v0"), scale=(0.9, "1.1")), SCALE + "(0.9, '1.1')"),
+        (
+            lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma=-0.1),
+            "sigma must be finite and non-negative, got -0.1",
+        ),
+        (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma="loud"), SIGMA + "'loud'"),
+        (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma=[0.1, 0.2]), SIGMA + "[0.1, 0.2]"),
+        (lambda: RoughTerrain(gym.make("bh-dyn-v0")), "make the env with xml_file='scene_rough.xml'"),
+        (lambda: RoughTerrain(gym.make("bh-dyn-v0", **ROUGH_SCENE), height=0.5), "height must be in [0, 0.1]"),
         # Finer than the height field's samples: the bump grid asked for hundreds of TiB.
-        (lambda: RoughTerrain(gym.make("bh-dyn-v0", xml_file="scene_rough.xml"), wavelength=1e-6), "wavelength"),
-        (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma="0.05"), "sigma"),
-        (lambda: ObservationNoise(gym.make("FrozenLake-v1")), "Box observation space"),
-        (lambda: Push(gym.make("CartPole-v1"), root_body="pole"), "MuJoCo environment"),
-        (lambda: FrictionScale(gym.make("CartPole-v1")), "MuJoCo environment"),
-        (lambda: RoughTerrain(gym.make("CartPole-v1")), "MuJoCo environment"),
-        (lambda: hold_policy(gym.make("CartPole-v1")), "MuJoCo environment"),
+        (lambda: RoughTerrain(gym.make("bh-dyn-v0", **ROUGH_SCENE), wavelength=1e-6), "spacing (0.05 m), got 1e-06"),
+        (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma="0.05"), SIGMA + "'0.05'"),
+        (lambda: ObservationNoise(gym.make("FrozenLake-v1")), "needs a Box observation space, got Discrete(16)"),
+        (lambda: Push(gym.make("CartPole-v1"), root_body="pole"), "Push needs a MuJoCo environment"),
+        (lambda: FrictionScale(gym.make("CartPole-v1")), "FrictionScale needs a MuJoCo environment"),
+        (lambda: RoughTerrain(gym.make("CartPole-v1")), "RoughTerrain needs a MuJoCo environment"),
+        (lambda: hold_policy(gym.make("CartPole-v1")), "hold_policy needs a MuJoCo environment"),
     ],
 )
 def test_perturbation_argument_errors(factory, message):
-    """Bad wrapper arguments, or an env the wrapper cannot act on, raise a ValueError naming them."""
-    with pytest.raises(ValueError, match=message):
+    """Bad wrapper arguments, or an env the wrapper cannot act on, raise a ValueError naming them and what is
+    wrong."""
+    with pytest.raises(ValueError, match=re.escape(message)):
         factory()
 
 
@@ -321,19 +353,25 @@ def test_cost_of_transport_is_energy_over_weight_distance():
 
 
 def test_policy_adapters():
-    """SB3 models, morl-baselines agents with weights and callables all become obs -> action."""
+    """SB3 models (acting deterministically), morl-baselines agents with weights (the weights given) and
+    callables all become obs -> action."""
     from morl_baselines.multi_policy.capql.capql import CAPQL
     from stable_baselines3 import SAC
 
     env = gym.make("bh-dyn-v0")
     obs, _ = env.reset(seed=0)
-    sac = as_policy(SAC("MlpPolicy", env, seed=0, device="cpu"))
+    model = SAC("MlpPolicy", env, seed=0, device="cpu")
+    sac = as_policy(model)
     assert env.action_space.contains(sac(obs))
+    np.testing.assert_array_equal(sac(obs), model.predict(obs, deterministic=True)[0])
+    np.testing.assert_array_equal(sac(obs), sac(obs))  # SAC's sampled actions would differ
     import mo_gymnasium as mo_gym
 
     agent = CAPQL(mo_gym.make("mo-bh-dyn-v0"), log=False, seed=0, device="cpu")
     capql = as_policy(agent, weights=[0.2, 0.3, 0.5])
     assert capql(obs).shape == (14,)
+    np.testing.assert_array_equal(capql(obs), agent.eval(obs, np.array([0.2, 0.3, 0.5], dtype=np.float32)))
+    assert not np.array_equal(capql(obs), as_policy(agent, weights=[1.0, 0.0, 0.0])(obs))  # saturated, yet moved
     assert as_policy(lambda o: np.zeros(14))(obs).shape == (14,)
     with pytest.raises(ValueError, match="weights"):
         as_policy(lambda o: o, weights=[1, 0, 0])
@@ -472,14 +510,14 @@ def test_evaluation_command_env_kwargs(tmp_path, capsys):
     assert evaluation_main(common).conditions[0].summary()["survival_rate"] == 1.0
     report = evaluation_main([*common, "--env-kwargs", '{"healthy_z_range": [2.0, 3.0]}'])
     assert report.conditions[0].summary()["survival_rate"] == 0.0
-    for bad in ("{use_reference: false}", "[1, 2]"):
-        with pytest.raises(SystemExit):
+    for bad, problem in (("{use_reference: false}", "not JSON"), ("[1, 2]", "must be a JSON object")):
+        with pytest.raises(SystemExit) as stopped:
             evaluation_main([*common, "--env-kwargs", bad])
-        assert "--env-kwargs" in capsys.readouterr().err
+        assert stopped.value.code == 2 and problem in capsys.readouterr().err
     for option in ("--seeds", "--max-steps"):
-        with pytest.raises(SystemExit):
+        with pytest.raises(SystemExit) as stopped:
             evaluation_main([*common, option, "0"])
-        assert f"{option} must be a positive integer" in capsys.readouterr().err
+        assert stopped.value.code == 2 and f"{option} must be a positive integer" in capsys.readouterr().err
 
 
 def test_evaluation_command_keeps_an_earlier_evaluation(tmp_path, capsys):

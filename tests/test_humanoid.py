@@ -140,8 +140,8 @@ def test_gait_durations_must_fit_the_control_period():
 
 
 def test_unreachable_gait_raises(model):
-    """Steps beyond the 4-DOF legs' reach raise an IKError that says what to change."""
-    with pytest.raises(IKError, match="step_length"):
+    """Steps beyond the 4-DOF legs' reach raise an IKError that says when the IK failed and what to change."""
+    with pytest.raises(IKError, match=r"cannot reach the planned CoM and feet at t=\d+\.\d{3} s .*reduce step_length"):
         generate_reference(
             model, humanoid_model.BIPED_SPEC, humanoid_model.GAIT.replace(step_length=0.8), DT, use_cache=False
         )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -10,6 +11,11 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+import perf_env  # noqa: E402  (a script, not a package: found through its folder)
+
+# "figure = 0.797: MISSES target >= 0.85", "...: 0.231 s (min 0.229, max 0.281): meets target <= 1.0"
+VERDICT = re.compile(r"[=:] ([\d.,]+)(?: s| MB)?(?: \(min [^)]*\))?: (meets|MISSES) target (>=|<=) ([\d.]+)$", re.M)
 
 
 def test_perf_script_prints_every_figure(tmp_path):
@@ -39,7 +45,12 @@ def test_perf_script_prints_every_figure(tmp_path):
         "347-dim observation / Humanoid-v5",
     ):
         assert figure in text, figure
-    assert text.count("target") >= 6  # every target is checked against its measured figure
+    verdicts = VERDICT.findall(text)
+    assert sorted((op, float(bound)) for *_, op, bound in verdicts) == sorted(perf_env.TARGETS.values())
+    for value, verdict, op, bound in verdicts:  # each verdict agrees with the figure printed beside it
+        value, bound = float(value.replace(",", "")), float(bound)
+        if value != bound:  # printed rounded: at the bound itself the verdict is the unrounded figure's
+            assert (verdict == "meets") == (value >= bound if op == ">=" else value <= bound), (value, op, bound)
     figures = json.loads(out.read_text())
     assert figures["cold"]["reference_samples"] == 3000
     for env_id in ("bh-dyn-v0", "mo-bh-dyn-v0", "Humanoid-v5"):
@@ -47,7 +58,8 @@ def test_perf_script_prints_every_figure(tmp_path):
         assert figures["env"][env_id]["unwrapped / floor"]["median"] > 0
     # --quick: 20 SAC updates per arm in 2 interleaved rounds, one ratio per round
     assert figures["sac"]["updates_per_arm"] == 20 and "2 interleaved rounds" in text
-    assert figures["sac"]["bh-dyn-v0 / Humanoid-v5"]["min"] <= figures["sac"]["bh-dyn-v0 / Humanoid-v5"]["max"]
+    sac = figures["sac"]["bh-dyn-v0 / Humanoid-v5"]
+    assert sac["min"] <= sac["median"] <= sac["max"] and sac["min"] > 0
 
 
 def test_memory_script_reports_growth(tmp_path):

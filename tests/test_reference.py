@@ -217,15 +217,17 @@ def test_fresh_generation_leaves_the_cache_alone(bh_model, reference):
     ],
 )
 def test_bad_gait_parameters_raise(changes, message):
-    """Bad gait parameters raise a ValueError naming the parameter."""
-    with pytest.raises(ValueError, match=message):
+    """Bad gait parameters raise a ValueError naming the parameter and the value it was given."""
+    with pytest.raises(ValueError, match=message) as raised:
         GaitParameters(**changes)
+    (value,) = changes.values()
+    assert f"got {value!r}" in str(raised.value)
 
 
 @pytest.mark.parametrize(
     "arguments, message",
     [
-        ({"dt": "0.01"}, "dt"),
+        ({"dt": "0.01"}, "dt must be a positive number, got '0.01'"),
         ({"dt": DT, "home": ["standing"]}, "home"),
         ({"use_cache": "no"}, "use_cache"),
         ({"gait": {"stride": 0.3}}, "gait has no parameter stride"),
@@ -420,8 +422,9 @@ def test_a_home_com_below_the_soles_is_named(plan):
 
 
 def test_unreachable_steps_raise(bh_model):
-    """Steps beyond the legs' reach raise an IKError (a ValueError) that says what to change."""
-    with pytest.raises(IKError, match="step_length"):
+    """Steps beyond the legs' reach raise an IKError (a ValueError) that says when the IK failed and what to
+    change."""
+    with pytest.raises(IKError, match=r"cannot reach the planned CoM and feet at t=\d+\.\d{3} s .*reduce step_length"):
         generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(step_length=1.2), DT, use_cache=False)
 
 

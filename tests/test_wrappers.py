@@ -77,14 +77,16 @@ def test_noise_is_gaussian_and_independent_across_dimensions():
     assert np.abs(correlation).max() < 0.04
 
 
-def test_noisy_action_is_kept_inside_the_space():
-    """At the bounds half the draws are clipped onto them; nothing ever leaves the space."""
+@pytest.mark.parametrize("bound", ["low", "high"])
+def test_noisy_action_is_kept_inside_the_space(bound):
+    """At either bound half the draws are clipped onto it; nothing ever leaves the space."""
     env = ActionNoise(RecordingEnv(), sigma=0.5)
     env.reset(seed=2)
-    high = env.action_space.high
-    received = noise_draws(env, high, 2000) + high
-    assert np.all(received <= high) and np.all(received >= env.action_space.low)
-    np.testing.assert_allclose(np.mean(received == high, axis=0), 0.5, atol=0.05)
+    low, high = env.action_space.low, env.action_space.high
+    edge = getattr(env.action_space, bound)
+    received = noise_draws(env, edge, 2000) + edge
+    assert np.all(received <= high) and np.all(received >= low)
+    np.testing.assert_allclose(np.mean(received == edge, axis=0), 0.5, atol=0.05)
     assert all(action.dtype == np.float32 for action in env.unwrapped.received)
 
 
@@ -107,9 +109,12 @@ def test_same_seed_same_noise_other_seed_other_noise():
 
 
 def test_env_randomness_is_untouched():
-    """The wrapped env draws the same random numbers as without the wrapper."""
+    """The wrapped env draws the same random numbers as without the wrapper, after noisy steps too."""
     plain, wrapped = RecordingEnv(), ActionNoise(RecordingEnv(), sigma=0.2)
     assert plain.reset(seed=5)[1] == wrapped.reset(seed=5)[1]
+    for env in (plain, wrapped):
+        noise_draws(env, np.zeros(4, dtype=np.float32), 20)
+    assert plain.reset()[1] == wrapped.reset()[1]  # the env's stream, continued: the noise drew none of it
     env_a, env_b = gym.make("bh-dyn-v0"), ActionNoise(gym.make("bh-dyn-v0"))
     np.testing.assert_array_equal(env_a.reset(seed=6)[0], env_b.reset(seed=6)[0])
 
@@ -186,7 +191,7 @@ def test_unbounded_or_discrete_actions_are_refused(space):
     """An env without a bounded Box action space raises a ValueError naming env."""
     env = RecordingEnv()
     env.action_space = space
-    with pytest.raises(ValueError, match="env"):
+    with pytest.raises(ValueError, match="env must have a bounded Box action space"):
         ActionNoise(env)
 
 

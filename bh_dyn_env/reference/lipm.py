@@ -116,7 +116,7 @@ def as_gait(gait: GaitParameters | dict | None, default: GaitParameters) -> Gait
         if unknown:
             raise ValueError(f"gait has no parameter {', '.join(sorted(unknown))}")
         return default.replace(**gait)
-    raise ValueError(f"gait must be a GaitParameters, a dict of its fields or None, got {type(gait).__name__}")
+    raise ValueError(f"gait must be a GaitParameters, a dict of its fields or None, got {gait!r}")
 
 
 @dataclass(frozen=True)
