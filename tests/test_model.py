@@ -40,12 +40,16 @@ def test_table_ii_structure(bh_model):
 
 
 def test_robot_facts(bh_model):
-    """Mass, timestep, elastic passive knees, box feet with sole sites at their bottom."""
+    """Mass, timestep, elastic passive knees (the card's spring and damping), box feet with sole sites at their
+    bottom."""
     m = bh_model
     assert m.body_subtreemass[m.body(robot.ROOT_BODY).id] == pytest.approx(33.1)
     assert m.opt.timestep == 0.002
     for side in ("right", "left"):
-        assert m.jnt_stiffness[m.joint(f"{side}_knee_passive").id] > 0
+        passive = m.joint(f"{side}_knee_passive")
+        spring_reference = m.qpos_spring[passive.qposadr[0]]
+        assert (passive.stiffness[0], spring_reference, passive.damping[0]) == (300.0, 0.0, 1.0)
+        assert passive.armature[0] == m.joint(f"{side}_knee").armature[0] == 0.1
         foot = m.geom(f"{side}_foot")
         assert foot.type[0] == mujoco.mjtGeom.mjGEOM_BOX
         sole = m.site(f"{side}_sole")
@@ -64,6 +68,7 @@ def test_home_keyframe_stands_on_floor(bh_model):
     d_margin.qpos[:] = d.qpos
     mujoco.mj_forward(m_margin, d_margin)
     floor = m.geom("floor").id
+    assert d_margin.ncon >= 2, "the soles do not reach the floor at home"
     for contact in d_margin.contact[: d_margin.ncon]:
         assert contact.dist >= 0, "penetration at home"
         assert floor in (contact.geom1, contact.geom2), "self-contact at home"

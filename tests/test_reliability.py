@@ -200,7 +200,8 @@ def test_any_gait_is_valid_or_refused(model, step_length, step_width, single, do
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
         np.testing.assert_allclose(data.subtree_com[1], reference.com[k], atol=1e-5)
-        np.testing.assert_allclose(data.site_xpos[:2], reference.feet[k], atol=1e-5)
+        feet = [data.site(name).xpos for name in robot.BIPED_SPEC.feet]
+        np.testing.assert_allclose(feet, reference.feet[k], atol=1e-5)
     for name in robot.ACTUATED_JOINTS:
         joint = model.joint(name)
         q = reference.qpos[:, joint.qposadr[0]]
