@@ -405,9 +405,9 @@ def test_counts_in_titles_are_singular_for_one():
     assert [count(n, "seed") for n in (0, 1, 2)] == ["0 seeds", "1 seed", "2 seeds"]
 
 
-def test_resume_refuses_another_scripts_experiment(smoke_root):
+def test_resume_refuses_another_scripts_experiment(smoke_root, tmp_path):
     """Exp. 4's script does not resume (or rewrite the report of) an Exp. 2 folder: it names the folder's script."""
-    _, exp2_folder = smoke("exp2_sac_reference", smoke_root)
+    exp2_folder = smoke_copy("exp2_sac_reference", smoke_root, tmp_path)  # a regression must not touch the shared one
     before = (exp2_folder / "metrics.json").read_bytes()
     result = run_script("exp4_sac_vs_capql", "--resume", str(exp2_folder))
     assert result.returncode == 2
@@ -589,9 +589,9 @@ def test_an_output_dir_under_a_file_is_named(capsys, tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["afile"]
 
 
-def test_resume_refuses_a_changed_configuration(smoke_root, capsys):
+def test_resume_refuses_a_changed_configuration(smoke_root, tmp_path, capsys):
     """--resume continues the saved configuration and names the options that would change it."""
-    _, folder = smoke("exp4_sac_vs_capql", smoke_root)
+    folder = smoke_copy("exp4_sac_vs_capql", smoke_root, tmp_path)  # a regression must not touch the shared one
     module = load_script("exp4_sac_vs_capql")
     from harness.cli import main
 
