@@ -35,6 +35,11 @@ class EnvFacts:
     first_observed_body: int  # cinert, cvel and cfrc_ext rows are observed from this body on
     first_observed_dof: int  # qfrc_actuator from this dof on
     healthy_z_range: tuple[float, float]  # the card's default
+    # The card's figures as written (their digits are their precision): mass, and the home posture.
+    mass_kg: str
+    home_com_height: str
+    home_knee_bend: str  # rad, both knees
+    home_root_height: str | None  # where the card gives it
 
 
 BH = EnvFacts(
@@ -44,6 +49,10 @@ BH = EnvFacts(
     first_observed_body=0,
     first_observed_dof=0,
     healthy_z_range=(0.8, 1.5),
+    mass_kg="33.1",
+    home_com_height="0.86",
+    home_knee_bend="0.38",
+    home_root_height=None,
 )
 # Gymnasium's Humanoid-v5 limit, observation, actions and healthy torso heights.
 HUMANOID = EnvFacts(
@@ -53,6 +62,10 @@ HUMANOID = EnvFacts(
     first_observed_body=1,
     first_observed_dof=6,
     healthy_z_range=(1.0, 2.0),
+    mass_kg="42.1",
+    home_com_height="0.832",
+    home_knee_bend="0.3",
+    home_root_height="1.283",
 )
 FACTS = {"bh-dyn-v0": BH, "mo-bh-dyn-v0": BH, "humanoid-lipm-v0": HUMANOID, "mo-humanoid-lipm-v0": HUMANOID}
 # Each multi-objective id and its single-objective twin.
@@ -253,6 +266,21 @@ def test_scalar_is_unit_scalarization_of_vector(mo_id):
         assert r_vector == pytest.approx(r_scalar, rel=1e-5, abs=1e-4)
 
 
+@pytest.mark.parametrize("use_reference", [True, False])
+@pytest.mark.parametrize("mo_id", MO_IDS)
+def test_vector_reward_follows_the_card(mo_id, use_reference):
+    """Objective 0 is forward progress, 1 robustness, 2 efficiency, each with a third of survival and control;
+    without the reference the robustness objective is that third alone."""
+    steps = rollout(mo_gym.make(mo_id, use_reference=use_reference), seed=2, steps=40)[1:]
+    for _, reward, _, info in steps:
+        shared = (info["reward_survive"] + info["reward_ctrl"]) / 3
+        own = info["reward_forward"], info["reward_robustness"], info["reward_efficiency"]
+        np.testing.assert_allclose(reward, np.add(own, shared), rtol=1e-6, atol=1e-6)
+        if not use_reference:
+            assert info["reward_robustness"] == 0.0
+    assert any(abs(info["reward_forward"] - info["reward_efficiency"]) > 1e-3 for *_, info in steps)  # swaps show
+
+
 def observed_fields(base: gym.Env, first_body: int = 0, first_dof: int = 0) -> dict[str, np.ndarray]:
     """The MuJoCo fields the observation may hold, in its order, as they are at reset."""
     d, b, v = base.data, first_body, first_dof
@@ -347,6 +375,35 @@ def test_bad_action_raises(env_id, case):
     env.reset(seed=0)
     with pytest.raises(ValueError, match=message):
         env.unwrapped.step(action)
+
+
+def assert_as_written(value: float, written: str, label: str) -> None:
+    """``value`` rounds to a figure written with ``written``'s digits."""
+    digits = len(written.partition(".")[2])
+    assert round(float(value), digits) == float(written), f"{label}: {value} is not the card's {written}"
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_home_posture_follows_the_card(env_id):
+    """Without reset noise an episode starts in the card's home posture (its mass, CoM height, knee bend and,
+    where given, root height), and the reference steps off with the left foot."""
+    facts = FACTS[env_id]
+    env = make(env_id, reset_noise_scale=0.0)
+    env.reset(seed=0)
+    base = env.unwrapped
+    model, data = base.model, base.data
+    root = model.body(base.biped_spec.root_body).id
+    assert_as_written(model.body_subtreemass[root], facts.mass_kg, "mass")
+    assert_as_written(data.subtree_com[root][2], facts.home_com_height, "CoM height")
+    for side in ("right", "left"):
+        assert_as_written(abs(data.joint(f"{side}_knee").qpos[0]), facts.home_knee_bend, f"{side} knee")
+    if facts.home_root_height is not None:
+        assert_as_written(data.qpos[2], facts.home_root_height, "root height")
+    feet = base.reference.feet
+    moved = np.linalg.norm(feet - feet[0], axis=2) > 1e-3  # per sample and foot
+    first = moved.any(axis=1).argmax()
+    assert [name for name, move in zip(base.biped_spec.feet, moved[first], strict=True) if move] == ["left_sole"]
+    env.close()
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 import subprocess
@@ -17,6 +18,7 @@ from bh_dyn_env.evaluation import (
     BASELINES,
     Baseline,
     Condition,
+    ConditionResult,
     as_policy,
     default_conditions,
     evaluate,
@@ -294,6 +296,33 @@ def test_episode_figures_follow_their_definitions():
     assert episode.com_error == pytest.approx(np.mean(com))
     assert episode.feet_error == pytest.approx(np.mean(feet))
     assert episode.joint_error == pytest.approx(np.mean(joints))
+
+
+def test_condition_summary_is_the_episodes_mean_and_population_std():
+    """A condition's summary, recomputed from its episodes: survival rate, and per quantity the mean and the
+    population std of the episodes that have it (the random baseline's falls leave no cost of transport)."""
+    report = evaluate(BASELINES["random"], conditions=default_conditions()[:1], seeds=range(4), max_steps=80,
+                      policy_name="uniform torques")  # fmt: skip
+    assert report.policy == "uniform torques"
+    (condition,) = report.conditions
+    episodes, summary = condition.episodes, condition.summary()
+    assert [e.seed for e in episodes] == [0, 1, 2, 3] and summary["episodes"] == 4
+    assert summary["survival_rate"] == pytest.approx(np.mean([e.survived for e in episodes]))
+    for key in ("distance", "speed", "energy", "cost_of_transport", "com_error", "feet_error", "joint_error"):
+        values = [getattr(e, key) for e in episodes if getattr(e, key) is not None]
+        if not values:
+            assert summary[key] is None and summary[f"{key}_std"] is None, key
+            continue
+        assert summary[key] == pytest.approx(np.mean(values)), key
+        assert summary[f"{key}_std"] == pytest.approx(np.std(values), abs=1e-12), key
+    assert len({e.distance for e in episodes}) == 4  # the seeds give four different episodes, so the std is no 0
+    # Survivors and falls, a cost of transport for some episodes only: the rate and the std over those that have one.
+    mixed = [dataclasses.replace(e, survived=k % 2 == 0, cost_of_transport=None if k == 3 else 0.5 + k)
+             for k, e in enumerate(episodes)]  # fmt: skip
+    summary = ConditionResult("mixed", "survivors and falls", tuple(mixed)).summary()
+    assert summary["survival_rate"] == 0.5
+    assert summary["cost_of_transport"] == pytest.approx(1.5)
+    assert summary["cost_of_transport_std"] == pytest.approx(np.std([0.5, 1.5, 2.5]))  # population: ddof=0
 
 
 def test_evaluate_reports_every_quantity(tmp_path):

@@ -119,6 +119,23 @@ def test_env_randomness_is_untouched():
     np.testing.assert_array_equal(env_a.reset(seed=6)[0], env_b.reset(seed=6)[0])
 
 
+def test_step_results_pass_through():
+    """Only the action changes: a vector reward, both flags and info come back as the env returned them."""
+
+    class EndingEnv(RecordingEnv):
+        def step(self, action):
+            super().step(action)
+            return np.ones(1, dtype=np.float32), np.array([1.5, -2.0]), True, True, {"applied": np.array(action)}
+
+    env = ActionNoise(EndingEnv(), sigma=0.3)
+    env.reset(seed=0)
+    _, reward, terminated, truncated, info = env.step(np.zeros(4, dtype=np.float32))
+    np.testing.assert_array_equal(reward, [1.5, -2.0])
+    assert terminated is True and truncated is True
+    np.testing.assert_array_equal(info["applied"], env.unwrapped.received[-1])
+    assert np.any(info["applied"] != 0)  # the env was given the noisy action
+
+
 def test_zero_sigma_passes_actions_through():
     """sigma=0 applies the action as given (clipped)."""
     env = ActionNoise(RecordingEnv(), sigma=0.0)
