@@ -324,14 +324,23 @@ def test_observation_structure(env_id):
 
 
 def test_observation_structure_of_every_keyword():
-    """With each include_* and exclude_* keyword flipped, observation_structure still slices the observation."""
+    """With each include_* and exclude_* keyword flipped, exactly that part appears or goes, and
+    observation_structure still slices the observation."""
     flips = {"exclude_current_positions_from_observation": False, "include_gait_phase_in_observation": True}
     flips |= {f"include_{name}_in_observation": False for name in ("cinert", "cvel", "qfrc_actuator", "cfrc_ext")}
     for keyword, value in flips.items():
         env = gym.make("bh-dyn-v0", **{keyword: value})
         obs, _ = env.reset(seed=0)
         base = env.unwrapped
-        assert_sliced_by_structure(obs, base.observation_structure, observed_fields(base), keyword)
+        structure, fields = base.observation_structure, observed_fields(base)
+        expected = {key: field.size for key, field in fields.items()} | {"gait_phase": 0}
+        if keyword == "include_gait_phase_in_observation":
+            expected["gait_phase"] = 2
+        elif keyword.startswith("include_"):
+            expected[keyword.removeprefix("include_").removesuffix("_in_observation")] = 0
+        assert {key: structure[key] for key in fields} == expected, keyword
+        assert structure["skipped_qpos"] == (0 if keyword.startswith("exclude_") else 2), keyword
+        assert_sliced_by_structure(obs, structure, fields, keyword)
 
 
 def test_observation_keywords():

@@ -139,6 +139,25 @@ def test_observation_noise_statistics():
     assert np.std(deltas) == pytest.approx(0.1, rel=0.05)
 
 
+def test_observation_noise_per_entry_and_across_resets():
+    """One sigma per entry sets each entry's noise (zero leaves it clean); a reset without a seed continues the
+    seeded stream, which the same seeds replay."""
+    sigma = np.where(np.arange(455) < 200, 0.0, 0.2)
+
+    def noise(env: gym.Env, seeds: tuple) -> list[np.ndarray]:
+        clean = gym.make("bh-dyn-v0")  # reset with the same seeds, it starts where the wrapped env does
+        return [env.reset(seed=seed)[0] - clean.reset(seed=seed)[0] for seed in seeds]
+
+    seeds = (5, None, None)
+    first, second = (noise(ObservationNoise(gym.make("bh-dyn-v0"), sigma=sigma), seeds) for _ in range(2))
+    for a, b in zip(first, second, strict=True):
+        np.testing.assert_array_equal(a, b)
+    drawn = np.array(first)
+    np.testing.assert_array_equal(drawn[:, :200], 0.0)
+    assert drawn[:, 200:].std() == pytest.approx(0.2, rel=0.08)
+    assert not np.allclose(drawn[0], drawn[1]) and not np.allclose(drawn[1], drawn[2])  # continued, not restarted
+
+
 def test_rough_terrain_heights():
     """Bumps stay within [0, height], the start patch is level, and the ground really rises."""
     env = RoughTerrain(gym.make("bh-dyn-v0", xml_file="scene_rough.xml"), height=0.04)
