@@ -598,6 +598,27 @@ def test_make_by_module_path_without_import():
     assert out.stdout.strip() == "(455,)"
 
 
+@pytest.mark.parametrize("env_id", [env_id for env_id in ENV_IDS if env_id not in MO_IDS])
+def test_depth_and_rgbd_render(env_id):
+    """depth_array renders a depth image, rgbd_tuple the colour frame and the same depth image; with
+    camera_id=-1 the free camera (default_camera_config) renders another view than the track camera."""
+    size = {"width": 64, "height": 48}
+    depth_env = gym.make(env_id, render_mode="depth_array", **size)
+    depth_env.reset(seed=0)
+    depth = depth_env.render()
+    assert depth.shape == (48, 64) and np.issubdtype(depth.dtype, np.floating) and depth.std() > 0
+    rgbd_env = gym.make(env_id, render_mode="rgbd_tuple", **size)
+    rgbd_env.reset(seed=0)
+    rgb, rgbd_depth = rgbd_env.render()
+    assert rgb.shape == (48, 64, 3) and rgb.dtype == np.uint8
+    np.testing.assert_allclose(rgbd_depth, depth, atol=1e-6)
+    free = gym.make(env_id, render_mode="depth_array", camera_id=-1, **size)
+    free.reset(seed=0)
+    assert not np.allclose(free.render(), depth)
+    for env in (depth_env, rgbd_env, free):
+        env.close()
+
+
 def test_rgb_render_follows_robot():
     """rgb_array renders frames, by default from the model's track camera, which keeps its offset to the
     robot's CoM."""
