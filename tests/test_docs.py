@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 
@@ -487,6 +488,31 @@ def test_card_action_table_matches_model(env_id):
             gear = model.actuator_gear[i, 0]
             assert (low, high) == pytest.approx((gear * env.action_space.low[i], gear * env.action_space.high[i]))
     env.close()
+
+
+@pytest.mark.parametrize("env_id", ["bh-dyn-v0", "mo-bh-dyn-v0"])
+def test_card_joint_range_table_matches_model(env_id):
+    """The joint-range table's "This model" column is the model's range of each joint on both sides."""
+    tables = [
+        table
+        for card in _card_chain(env_id)
+        for section in bh_docs.card_sections(card).values()
+        for table in bh_docs.markdown_tables(section)
+        if table and "This model" in table[0]
+    ]
+    assert len(tables) == 1, f"{env_id}: {len(tables)} joint-range tables"
+    model = _make(env_id).unwrapped.model
+    checked = set()
+    for row in tables[0]:
+        low, high = (float(x) for x in row["This model"].split(" to "))
+        kind, _, axes = row["Joint"].partition(" ")  # "ankle roll, pitch": both axes of the ankle
+        for axis in axes.split(", ") if "," in axes else [axes]:
+            for side in ("right", "left"):
+                name = "_".join(filter(None, (side, kind, axis.replace(" ", "_"))))
+                np.testing.assert_allclose(model.joint(name).range, (low, high), err_msg=name)
+                checked.add(name)
+    hinges = {model.joint(j).name for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE}
+    assert checked == hinges  # every hinge of the model is in the table
 
 
 @pytest.mark.parametrize("env_id", bh_dyn_env.ENV_IDS)
