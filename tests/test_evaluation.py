@@ -174,6 +174,25 @@ def test_rough_terrain_heights():
     assert max(ground(x, y) for x in np.linspace(-1, 1, 9) for y in np.linspace(2, 6, 9)) > 0.01
 
 
+def test_rough_terrain_redraws_in_an_open_renderer():
+    """A reset's new height field reaches a renderer already open: the same pose over other ground looks
+    different (the GPU copy of the heights would otherwise stay the first reset's)."""
+    env = RoughTerrain(gym.make("bh-dyn-v0", xml_file="scene_rough.xml", render_mode="rgb_array", width=96,
+                                height=72), height=0.1, flat_radius=0.0)  # fmt: skip
+    base = env.unwrapped
+    env.reset(seed=0)
+    pose = base.data.qpos.copy(), base.data.qvel.copy()
+    first = env.render()
+    env.reset(seed=1)
+    base.set_state(*pose)
+    second = env.render()
+    env.reset(seed=0)
+    base.set_state(*pose)
+    np.testing.assert_array_equal(env.render(), first)  # the same ground and pose: the same frame
+    assert not np.array_equal(second, first)
+    env.close()
+
+
 def test_stacked_perturbations_draw_independently():
     """Two ObservationNoise wrappers on each other add independent noise (std sqrt(2) sigma, not 2 sigma)."""
     base = gym.make("bh-dyn-v0")
