@@ -144,8 +144,9 @@ def test_reward_space(env_id):
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_pickle_round_trip(env_id):
     """A pickled env restores with the same arguments and reproduces the same rollout."""
-    env = make(env_id, **WEIGHTS)
+    env = make(env_id, **WEIGHTS, include_cinert_in_observation=False)
     clone = pickle.loads(pickle.dumps(env))
+    assert clone.observation_space == env.observation_space != make(env_id).observation_space
     steps = list(zip(rollout(env, 3, 20), rollout(clone, 3, 20), strict=True))
     for (o1, r1, _, _), (o2, r2, _, _) in steps:
         np.testing.assert_array_equal(o1, o2)
@@ -503,6 +504,35 @@ def test_physics_divergence_ends_the_episode(tmp_path, monkeypatch, steps_before
     assert env.unwrapped.is_healthy and not env.step(hold)[2]
 
 
+@pytest.mark.parametrize("warning", ["BADQPOS", "BADQVEL", "BADQACC"])
+def test_each_divergence_warning_makes_the_robot_unhealthy(warning):
+    """Any of MuJoCo's three divergence warnings since reset counts as unhealthy, until the next reset."""
+    env = gym.make("bh-dyn-v0")
+    env.reset(seed=0)
+    base = env.unwrapped
+    assert base.is_healthy
+    base.data.warning[getattr(mujoco.mjtWarning, f"mjWARN_{warning}")].number = 1
+    assert not base.is_healthy
+    env.reset(seed=0)
+    assert base.is_healthy
+
+
+def test_survive_reward_stops_at_a_fall_without_termination():
+    """With terminate_when_unhealthy=False an episode goes on after the fall, and the survive reward is 0."""
+    env = gym.make("bh-dyn-v0", terminate_when_unhealthy=False, max_episode_steps=None)
+    env.reset(seed=0)
+    zero = np.zeros(14, dtype=np.float32)
+    for _ in range(200):
+        _, _, terminated, _, info = env.step(zero)
+        assert not terminated
+        if not env.unwrapped.is_healthy:
+            break
+    assert not env.unwrapped.is_healthy, "the unpowered robot did not fall in 2 s"
+    assert info["reward_survive"] == 0.0
+    _, _, terminated, _, info = env.step(zero)
+    assert not terminated and info["reward_survive"] == 0.0
+
+
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_reset_observation_holds_contact_forces(env_id):
     """The first observation's cfrc_ext rows are the reset state's contact forces, as after every step."""
@@ -524,6 +554,7 @@ def test_constructor_argument_errors(env_id):
         ("efficiency_epsilon", "tiny"),
         ("frame_skip", 0),
         ("healthy_z_range", (1.5, 0.8)),
+        ("healthy_z_range", (1.0, 1.0)),
         ("healthy_z_range", (1.0,)),
         ("healthy_z_range", None),
         ("healthy_z_range", ("low", "high")),

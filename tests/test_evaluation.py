@@ -105,6 +105,18 @@ def test_push_kicks_root_velocity_by_speed():
             np.testing.assert_array_equal(kick, 0.0)
     assert np.linalg.norm(kick[:2]) == pytest.approx(0.7)
     np.testing.assert_array_equal(kick[2:], 0.0)
+    # A reset restarts the count: after 3 steps and a reset, the next kick is again 5 steps away.
+    for _ in range(3):
+        pushed.step(zero)
+    pushed.reset(seed=1)
+    twin.reset(seed=1)
+    for step in range(1, 6):
+        pushed.step(zero)
+        twin.step(zero)
+        kick = pushed.unwrapped.data.qvel - twin.unwrapped.data.qvel
+        if step < 5:
+            np.testing.assert_array_equal(kick, 0.0)
+    assert np.linalg.norm(kick[:2]) == pytest.approx(0.7)
 
 
 def test_friction_and_mass_scale_model_fields():
@@ -114,11 +126,13 @@ def test_friction_and_mass_scale_model_fields():
     for seed in (0, 1):  # scaled from the nominal values at each reset, not compounded
         env.reset(seed=seed)
         np.testing.assert_allclose(env.unwrapped.model.geom_friction[:, 0], 0.5 * nominal.geom_friction[:, 0])
+        # the sliding friction only: torsional and rolling friction stay as they were
+        np.testing.assert_array_equal(env.unwrapped.model.geom_friction[:, 1:], nominal.geom_friction[:, 1:])
     env = MassScale(gym.make("bh-dyn-v0"), scale=(0.8, 1.2))
     for seed in range(3):
         env.reset(seed=seed)
         ratio = env.unwrapped.model.body_mass[1:] / nominal.body_mass[1:]
-        assert ((ratio >= 0.8) & (ratio <= 1.2)).all() and ratio.std() > 0
+        assert ((ratio >= 0.8) & (ratio <= 1.2)).all() and np.ptp(ratio) > 0.05  # a factor per link
         total = env.unwrapped.model.body_subtreemass[1]
         assert total == pytest.approx(env.unwrapped.model.body_mass[1:].sum())  # derived constants updated
         inertia_ratio = env.unwrapped.model.body_inertia[1:] / nominal.body_inertia[1:]
@@ -172,6 +186,28 @@ def test_rough_terrain_heights():
 
     assert ground(0.6, 0.2) == pytest.approx(0.0, abs=1e-6)  # beside the robot, inside the level patch
     assert max(ground(x, y) for x in np.linspace(-1, 1, 9) for y in np.linspace(2, 6, 9)) > 0.01
+
+
+def test_rough_terrain_changes_at_every_reset():
+    """Each reset draws new ground, with a seed or without one (the generator continues)."""
+    env = RoughTerrain(gym.make("bh-dyn-v0", xml_file="scene_rough.xml"))
+    grounds = []
+    for seed in (0, None, None):
+        env.reset(seed=seed)
+        grounds.append(env.unwrapped.model.hfield_data.copy())
+    assert not np.array_equal(grounds[0], grounds[1]) and not np.array_equal(grounds[1], grounds[2])
+
+
+def test_random_baseline_is_seeded():
+    """The random baseline's actions repeat for a seed and change with it."""
+    from bh_dyn_env.evaluation import random_policy
+
+    def actions(seed: int) -> np.ndarray:
+        policy = random_policy(gym.make("bh-dyn-v0"), seed=seed)
+        return np.array([policy(None) for _ in range(5)])
+
+    np.testing.assert_array_equal(actions(0), actions(0))
+    assert not np.allclose(actions(0), actions(1))
 
 
 def test_rough_terrain_redraws_in_an_open_renderer():
@@ -309,27 +345,34 @@ def test_perturbation_argument_errors(factory, message):
         factory()
 
 
-def test_episode_figures_follow_their_definitions():
-    """Distance, speed, energy and the RMS tracking errors of an episode, recomputed from its own rollout."""
-    report = evaluate(BASELINES["hold"], conditions=default_conditions()[:1], seeds=(0,), max_steps=60)
+@pytest.mark.parametrize(
+    "env_id, baseline", [("bh-dyn-v0", "hold"), ("bh-dyn-v0", "zero"), ("humanoid-lipm-v0", "hold")]
+)
+def test_episode_figures_follow_their_definitions(env_id, baseline):
+    """Distance (along the robot's walking direction), speed, energy and the RMS tracking errors of an episode,
+    recomputed from its own rollout: one that stands to the end, one that falls early, and the humanoid's."""
+    max_steps = 60
+    report = evaluate(BASELINES[baseline], env_id, default_conditions(env_id)[:1], seeds=(0,), max_steps=max_steps)
     episode = report.conditions[0].episodes[0]
-    env = gym.make("bh-dyn-v0", max_episode_steps=60)
+    env = gym.make(env_id, max_episode_steps=max_steps)
     _, info = env.reset(seed=0)
-    act, start = hold_policy(env), np.array(info["com"])
+    base = env.unwrapped
+    act, start = BASELINES[baseline].make(env), np.array(info["com"])
     energy, com, feet, joints = 0.0, [], [], []
-    obs, steps, done = None, 0, False
-    while not done:
+    obs, steps, terminated, truncated = None, 0, False, False
+    while not (terminated or truncated):
         obs, _, terminated, truncated, info = env.step(act(obs))
-        done, steps = terminated or truncated, steps + 1
+        steps += 1
         com_sq, feet_sq, joint_sq = info["tracking_error"]
         energy += info["mechanical_energy"]
         com.append(np.sqrt(com_sq))
         feet.append(np.sqrt(feet_sq / 2))  # RMS over the two soles
-        joints.append(np.sqrt(joint_sq / 14))  # RMS over the 14 joints
-    distance = float(info["com"][1] - start[1])  # along +y, the walking direction
-    assert episode.steps == steps == 60 and episode.survived
+        joints.append(np.sqrt(joint_sq / len(base.tracked_joints)))  # RMS over the tracked joints
+    distance = float((info["com"] - start) @ np.array(base.biped_spec.forward))
+    assert episode.steps == steps and episode.survived == (not terminated)
+    assert (steps < max_steps) == (baseline == "zero")  # the unpowered robot falls within the 0.6 s
     assert episode.distance == pytest.approx(distance)
-    assert episode.speed == pytest.approx(distance / (60 * env.unwrapped.dt))
+    assert episode.speed == pytest.approx(distance / (steps * base.dt))
     assert episode.energy == pytest.approx(energy)
     assert episode.com_error == pytest.approx(np.mean(com))
     assert episode.feet_error == pytest.approx(np.mean(feet))
@@ -417,6 +460,10 @@ def test_cost_of_transport_is_energy_over_weight_distance():
     assert standing.distance < 0.05 and standing.cost_of_transport is None
     assert moving.distance > 0.05 and moving.energy > 0
     assert moving.cost_of_transport == pytest.approx(moving.energy / (33.1 * 9.81 * moving.distance), rel=1e-3)
+    heavier = Condition("heavier", "1.2 x mass, launched", lambda env: ForwardLaunch(MassScale(env, scale=1.2)))
+    (heavy,) = evaluate(BASELINES["hold"], conditions=[heavier], seeds=(1,), max_steps=100).conditions[0].episodes
+    assert heavy.distance > 0.05  # the first episode's weight is the scaled robot's, read after its reset
+    assert heavy.cost_of_transport == pytest.approx(heavy.energy / (1.2 * 33.1 * 9.81 * heavy.distance), rel=1e-3)
 
 
 def test_policy_adapters():

@@ -161,6 +161,21 @@ def test_reset_stays_near_home(seed):
     assert np.abs(qvel).max() <= 0.01
 
 
+def test_reset_noise_is_uniform_on_both_sides():
+    """The reset noise is uniform in [-0.01, 0.01] on every qpos (but the renormalised quaternion) and qvel
+    entry: over a few seeds each reaches near both ends and averages near 0."""
+    env = gym.make("bh-dyn-v0")
+    base = env.unwrapped
+    offsets = []
+    for seed in range(6):
+        env.reset(seed=seed)
+        position = base.data.qpos - base.init_qpos
+        offsets.append(np.concatenate([position[:3], position[7:], base.data.qvel - base.init_qvel]))
+    offsets = np.array(offsets).ravel()
+    assert offsets.min() < -0.009 and offsets.max() > 0.009
+    assert abs(offsets.mean()) < 0.002  # about 300 draws of std 0.0058
+
+
 @pytest.fixture(scope="module")
 def model():
     return mujoco.MjModel.from_xml_path(str(robot.SCENE_XML))
