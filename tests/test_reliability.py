@@ -166,14 +166,15 @@ def test_reset_noise_is_uniform_on_both_sides():
     entry: over a few seeds each reaches near both ends and averages near 0."""
     env = gym.make("bh-dyn-v0")
     base = env.unwrapped
-    offsets = []
-    for seed in range(6):
+    positions, velocities = [], []
+    for seed in range(8):
         env.reset(seed=seed)
         position = base.data.qpos - base.init_qpos
-        offsets.append(np.concatenate([position[:3], position[7:], base.data.qvel - base.init_qvel]))
-    offsets = np.array(offsets).ravel()
-    assert offsets.min() < -0.009 and offsets.max() > 0.009
-    assert abs(offsets.mean()) < 0.002  # about 300 draws of std 0.0058
+        positions.append(np.concatenate([position[:3], position[7:]]))
+        velocities.append(base.data.qvel - base.init_qvel)
+    for name, offsets in (("qpos", np.ravel(positions)), ("qvel", np.ravel(velocities))):
+        assert offsets.min() < -0.009 and offsets.max() > 0.009, name
+        assert abs(offsets.mean()) < 0.002, name  # about 140 draws of std 0.0058
 
 
 @pytest.fixture(scope="module")
