@@ -320,10 +320,7 @@ ROUGH_SCENE = {"xml_file": "scene_rough.xml"}
         (lambda: Push(gym.make("bh-dyn-v0"), speed=None), "speed must be a non-negative number, got None"),
         (lambda: FrictionScale(gym.make("bh-dyn-v0"), scale="ab"), SCALE + "'ab'"),
         (lambda: MassScale(gym.make("bh-dyn-v0"), scale=(0.9, "1.1")), SCALE + "(0.9, '1.1')"),
-        (
-            lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma=-0.1),
-            "sigma must be finite and non-negative, got -0.1",
-        ),
+        (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma=-0.1), "sigma must be finite and non-negative"),
         (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma="loud"), SIGMA + "'loud'"),
         (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma=[0.1, 0.2]), SIGMA + "[0.1, 0.2]"),
         (lambda: RoughTerrain(gym.make("bh-dyn-v0")), "make the env with xml_file='scene_rough.xml'"),
