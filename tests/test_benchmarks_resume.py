@@ -56,6 +56,21 @@ def wait_for(condition, process: subprocess.Popen, timeout: float = 400) -> None
         time.sleep(0.1)
 
 
+def interrupt(process: subprocess.Popen, folder: Path, presses: int = 3) -> None:
+    """Ctrl-C, pressed again while the grid has not answered it with its STOP file (as a user would).
+
+    Once in CI a single SIGINT went unanswered and the script ran to its end; a second press is
+    only sent while no STOP file shows that the first one arrived, so it never abandons the runs.
+    """
+    for _ in range(presses):
+        interrupt(process, folder())
+        deadline = time.monotonic() + 2
+        while time.monotonic() < deadline:
+            if (folder / "STOP").exists() or process.poll() is not None:
+                return
+            time.sleep(0.05)
+
+
 def steps(folder: Path, arm: str, name: str) -> int:
     """Steps in the run's progress file, or of its checkpoint."""
     try:
