@@ -30,9 +30,14 @@ def start(*args: str) -> subprocess.Popen:
     # runs must start their own (a killed run stays "in use" in a shared one), and this token fails any that uses it.
     env["WANDB_SERVICE"] = "inherited-from-the-caller"
     command = [sys.executable, str(SCRIPT), *args]
-    return subprocess.Popen(
-        command, cwd=ROOT, env=env, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
-    )
+    # A shell that starts pytest in the background makes it ignore SIGINT, which exec hands on to the
+    # script, whose Python then never raises KeyboardInterrupt; the script takes Ctrl-C as from a terminal.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        output = {"stdout": subprocess.PIPE, "stderr": subprocess.STDOUT, "text": True}
+        return subprocess.Popen(command, cwd=ROOT, env=env, start_new_session=True, **output)
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def read(path: Path) -> dict:
@@ -54,21 +59,6 @@ def wait_for(condition, process: subprocess.Popen, timeout: float = 400) -> None
         if time.monotonic() > deadline:
             pytest.fail("the run did not reach the point to interrupt it")
         time.sleep(0.1)
-
-
-def interrupt(process: subprocess.Popen, folder: Path, presses: int = 3) -> None:
-    """Ctrl-C, pressed again while the grid has not answered it with its STOP file (as a user would).
-
-    Once in CI a single SIGINT went unanswered and the script ran to its end; a second press is
-    only sent while no STOP file shows that the first one arrived, so it never abandons the runs.
-    """
-    for _ in range(presses):
-        interrupt(process, folder())
-        deadline = time.monotonic() + 2
-        while time.monotonic() < deadline:
-            if (folder / "STOP").exists() or process.poll() is not None:
-                return
-            time.sleep(0.05)
 
 
 def steps(folder: Path, arm: str, name: str) -> int:
