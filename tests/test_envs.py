@@ -151,8 +151,8 @@ def test_pickle_round_trip(env_id):
     for (o1, r1, _, _), (o2, r2, _, _) in steps:
         np.testing.assert_array_equal(o1, o2)
         np.testing.assert_array_equal(r1, r2)
-    first_info = steps[1][1][3]
-    assert first_info["reward_survive"] == WEIGHTS["healthy_reward"]  # the clone's own weight, not the default
+    _, (_, _, _, clone_info) = steps[1]  # the clone's first step
+    assert clone_info["reward_survive"] == WEIGHTS["healthy_reward"]  # the clone's own weight, not the default
     env.close()
     clone.close()
 

@@ -53,6 +53,19 @@ def make(name: str) -> gym.Env:
     return WRAPPERS[name](gym.make("bh-dyn-v0", **kwargs))
 
 
+def first_kick(pushed: Push, twin: gym.Env) -> np.ndarray:
+    """Steps a pushed env and its unpushed twin, from the same state, with zero torque for one interval;
+    returns the velocity kick at its end, after checking that no step before it kicked."""
+    zero = np.zeros(pushed.action_space.shape, dtype=np.float32)
+    for step in range(1, pushed.interval_steps + 1):
+        pushed.step(zero)
+        twin.step(zero)
+        kick = pushed.unwrapped.data.qvel - twin.unwrapped.data.qvel
+        if step < pushed.interval_steps:
+            np.testing.assert_array_equal(kick, 0.0)
+    return kick
+
+
 def perturbation_draw(name: str, seed: int) -> np.ndarray:
     """What a perturbation drew after ``reset(seed=seed)``: the model fields it scales or shapes, and against
     an unperturbed twin (which draws the same reset noise) the noise on the first observation and the first
@@ -61,13 +74,7 @@ def perturbation_draw(name: str, seed: int) -> np.ndarray:
     env, twin = make(name), gym.make("bh-dyn-v0", **kwargs)
     obs, clean = env.reset(seed=seed)[0], twin.reset(seed=seed)[0]
     noise = obs - clean if name == "obs_noise" else np.zeros(0)
-    kick = np.zeros(0)
-    if name == "push":
-        zero = np.zeros(env.action_space.shape, dtype=np.float32)
-        for _ in range(env.interval_steps):
-            env.step(zero)
-            twin.step(zero)
-        kick = env.unwrapped.data.qvel - twin.unwrapped.data.qvel
+    kick = first_kick(env, twin) if name == "push" else np.zeros(0)
     model = env.unwrapped.model
     return np.concatenate([noise, kick, model.geom_friction[:, 0], model.body_mass, model.hfield_data])
 
@@ -96,27 +103,16 @@ def test_push_kicks_root_velocity_by_speed():
     twin = gym.make("bh-dyn-v0")
     pushed.reset(seed=0)
     twin.reset(seed=0)
-    zero = np.zeros(14, dtype=np.float32)
-    for step in range(1, 6):
-        pushed.step(zero)
-        twin.step(zero)
-        kick = pushed.unwrapped.data.qvel - twin.unwrapped.data.qvel
-        if step < 5:
-            np.testing.assert_array_equal(kick, 0.0)
+    kick = first_kick(pushed, twin)
+    assert pushed.interval_steps == 5
     assert np.linalg.norm(kick[:2]) == pytest.approx(0.7)
     np.testing.assert_array_equal(kick[2:], 0.0)
     # A reset restarts the count: after 3 steps and a reset, the next kick is again 5 steps away.
     for _ in range(3):
-        pushed.step(zero)
+        pushed.step(np.zeros(14, dtype=np.float32))
     pushed.reset(seed=1)
     twin.reset(seed=1)
-    for step in range(1, 6):
-        pushed.step(zero)
-        twin.step(zero)
-        kick = pushed.unwrapped.data.qvel - twin.unwrapped.data.qvel
-        if step < 5:
-            np.testing.assert_array_equal(kick, 0.0)
-    assert np.linalg.norm(kick[:2]) == pytest.approx(0.7)
+    assert np.linalg.norm(first_kick(pushed, twin)[:2]) == pytest.approx(0.7)
 
 
 def test_friction_and_mass_scale_model_fields():
