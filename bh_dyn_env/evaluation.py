@@ -570,8 +570,8 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
         args.out.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError) as error:
         parser.error(f"--out {args.out} cannot be a folder: {error}")
-    outputs = args.out / "robustness.json", args.out / "robustness.png"
-    earlier = [path.name for path in outputs if path.exists()]
+    json_path, plot_path = args.out / "robustness.json", args.out / "robustness.png"
+    earlier = [path.name for path in (json_path, plot_path) if path.exists()]
     if earlier and not args.overwrite:  # a second policy evaluated into the same folder must not erase the first
         parser.error(
             f"--out {args.out} holds {' and '.join(earlier)} of an earlier evaluation: "
@@ -581,12 +581,12 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
         report = evaluate(policy, args.env, conditions, range(args.seeds), args.max_steps, env_kwargs=args.env_kwargs)
     except ValueError as error:  # anything else evaluate refuses
         parser.error(str(error))
-    written = [report.save_json(outputs[0])]
+    written = [report.save_json(json_path)]
     print(report.table())
     try:
-        written.append(report.plot(outputs[1]))
+        written.append(report.plot(plot_path))
     except ImportError as error:  # the environments' own install has no matplotlib; the results stand
-        outputs[1].unlink(missing_ok=True)  # an overwritten folder must not pair the new JSON with an old plot
+        plot_path.unlink(missing_ok=True)  # an overwritten folder must not pair the new JSON with an old plot
         print(f"\nno plot: {error}")
     print(f"\nwrote {' and '.join(map(str, written))}")
     return report
