@@ -81,9 +81,10 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     dorsiflexion. The passive knee carries a spring (300 N m/rad about 0 rad) with damping
     1 N m s/rad, so it does not ring; both knee hinges have an armature of 0.1, as the ankles.
 
-    The joint ranges (rad) are wider than the paper's public model's, which the reference gait
+    The joint ranges (rad) differ from the paper's public model's, which the reference gait
     would leave: at the 0.81 m walking height of the CoM it bends the knee to 1.23 rad, flexes
-    the hip to 0.90 rad and turns the hip yaw to 0.18 rad.
+    the hip to 0.90 rad and turns the hip yaw to 0.18 rad. The hips' ranges and the knee's upper
+    limit are wider, the two knee hinges' lower limits narrower, the ankles' the same.
 
     | Joint             | Paper's model | This model    |
     | ----------------- | ------------- | ------------- |
@@ -144,7 +145,8 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
       $R_e = K_e / ((\sum \tau \omega) / (d_x^2 + d_y^2))$, which is infinite at zero torque
       and changes sign with negative power; `efficiency_form="paper"` keeps that ratio, made
       safe as $K_e (d_x^2 + d_y^2) / (\sum_i |\tau_i \dot q_i| + \epsilon)$, finite and
-      non-negative but unbounded in the displacement-to-power ratio. The paper's public code
+      non-negative but unbounded in the displacement-to-power ratio. The literal, signed ratio is
+      not offered, as no finite form of it exists at zero power. The paper's public code
       states $K_e = 5$ but writes this term with a numerator of 50: pass
       `efficiency_reward_weight=50` for that code's scale.
     - *ctrl* $R_c = -w_{ctrl} \lVert a \rVert^2$ of the clipped action; $w_{ctrl}$ =
