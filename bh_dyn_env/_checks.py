@@ -1,4 +1,5 @@
-"""Argument checks shared by the package's constructors, so that a bad value gets a ValueError naming it.
+"""Argument checks shared by the package's constructors, so that a bad value gets a ValueError naming it,
+and the recording of those arguments for pickling.
 
 ``math.isfinite`` and NumPy's conversions raise their own TypeError or ValueError on a string or
 ``None``, naming neither the argument nor what it should be; these checks refuse such values
@@ -7,12 +8,14 @@ with the same message as any other bad value.
 
 from __future__ import annotations
 
+import copy
 import math
 import numbers
 import os
 from pathlib import Path
 
 import numpy as np
+from gymnasium.utils import EzPickle
 from numpy.typing import ArrayLike
 
 
@@ -45,7 +48,7 @@ def checked_action(action: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
     """``action`` as an array of finite real numbers of ``shape``, or a ValueError saying what is wrong with it."""
     if type(action) is not np.ndarray:
         action = np.asarray(action)
-    if action.dtype.kind not in "fiub":  # strings, objects and complex numbers are not actions
+    if action.dtype.kind not in "fiu":  # strings, bools, objects and complex numbers are not actions
         raise ValueError(f"action must hold real numbers, got dtype {action.dtype}")
     if action.shape != shape:
         raise ValueError(f"action must have shape {shape}, got {action.shape}")
@@ -117,3 +120,12 @@ def resolve_xml(xml_file: object, folder: Path) -> Path:
     if not path.is_file():
         raise ValueError(f"xml_file {given!r} does not exist")
     return path.absolute()
+
+
+def record_arguments(env: EzPickle, *args: object, **kwargs: object) -> None:
+    """``EzPickle.__init__`` with copies of the arguments.
+
+    A pickled or deep-copied env is rebuilt from what EzPickle recorded, so a dict or list the
+    user passed (a gait, a range) and changes afterwards must not be recorded by reference.
+    """
+    EzPickle.__init__(env, *copy.deepcopy(args), **copy.deepcopy(kwargs))

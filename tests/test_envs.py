@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import pickle
 import shutil
 import subprocess
@@ -15,6 +16,7 @@ import mo_gymnasium as mo_gym
 import mujoco
 import numpy as np
 import pytest
+from gymnasium.envs.registration import load_env_creator
 from gymnasium.utils.env_checker import check_env
 from mo_gymnasium.wrappers import LinearReward
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
@@ -155,6 +157,23 @@ def test_pickle_round_trip(env_id):
     assert clone_info["reward_survive"] == WEIGHTS["healthy_reward"]  # the clone's own weight, not the default
     env.close()
     clone.close()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_copies_keep_the_arguments_as_given(env_id):
+    """A pickled or deep-copied env is built from the arguments as they were at construction, and the
+    renderer from the camera settings as they were: the user's dicts and lists changed later reach none."""
+    gait, z_range, camera = {"step_length": 0.3}, [0.5, 2.5], {"distance": 2.0}
+    env = make(env_id, gait=gait, healthy_z_range=z_range)
+    rendered = make(env_id, render_mode="rgb_array", width=32, height=24, camera_id=-1, default_camera_config=camera)
+    gait["step_length"] = 0.1
+    z_range.reverse()  # (2.5, 0.5) would be refused
+    camera["distance"] = 50.0
+    for clone in (pickle.loads(pickle.dumps(env)), copy.deepcopy(env)):
+        assert clone.unwrapped.gait.step_length == 0.3
+    rendered.reset(seed=0)
+    rendered.render()
+    assert rendered.unwrapped.mujoco_renderer.viewer.cam.distance == 2.0
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -367,7 +386,7 @@ def test_observation_keywords():
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
-@pytest.mark.parametrize("case", ["one short", "batched", "nan", "inf", "strings", "nones", "complex", "none"])
+@pytest.mark.parametrize("case", ["one short", "batched", "nan", "inf", "strings", "bools", "nones", "complex", "none"])
 def test_bad_action_raises(env_id, case):
     """Actions of the wrong shape, with NaN/inf or not of real numbers raise a ValueError saying so."""
     n = FACTS[env_id].action_size
@@ -377,6 +396,7 @@ def test_bad_action_raises(env_id, case):
         "nan": (np.full(n, np.nan, dtype=np.float32), "finite"),
         "inf": (np.r_[np.zeros(n - 1), np.inf].astype(np.float32), "finite"),
         "strings": (["0.5"] * n, "real numbers"),
+        "bools": (np.ones(n, dtype=bool), "real numbers"),  # the package takes no bool for a number
         "nones": ([None] * n, "real numbers"),
         "complex": (np.zeros(n, dtype=complex), "real numbers"),
         "none": (None, "real numbers"),
@@ -577,11 +597,25 @@ def test_constructor_argument_errors(env_id):
         ("camera_id", True),
         ("width", -1),
         ("height", 2.5),
+        # Of the wrong kind, they failed deep inside Gymnasium or MuJoCo, some only at the first frame.
+        ("width", "64"),
+        ("camera_name", 5),
+        ("camera_id", -2),
+        ("render_mode", "bogus"),
+        ("default_camera_config", "x"),
+        ("default_camera_config", {"foo": 1.0}),
+        ("default_camera_config", {"distance": "far"}),
+        ("default_camera_config", {"distance": float("nan")}),
+        ("default_camera_config", {"trackbodyid": 1.5}),
+        ("default_camera_config", {"lookat": np.zeros(2)}),
     ]
     for name, value in cases:
-        with pytest.raises(ValueError, match=name) as raised:
+        with warnings.catch_warnings(), pytest.raises(ValueError, match=name) as raised:
+            warnings.simplefilter("ignore")  # gym.make's own warning about an unknown render_mode
             gym.make(env_id, **{name: value})
         assert repr(value) in str(raised.value), (name, value, str(raised.value))
+    with pytest.raises(ValueError, match="render_mode must be None or one of"):  # gym.make fails on it first
+        load_env_creator(gym.spec(env_id).entry_point)(render_mode=5)
 
 
 def test_gait_keyword_accepts_fields():

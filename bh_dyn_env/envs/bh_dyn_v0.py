@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from pathlib import Path
@@ -14,7 +15,15 @@ from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.spaces import Box
 
 from bh_dyn_env import robot
-from bh_dyn_env._checks import checked_action, is_finite_number, is_flag, is_integer, real_pair, resolve_xml
+from bh_dyn_env._checks import (
+    checked_action,
+    is_finite_number,
+    is_flag,
+    is_integer,
+    real_pair,
+    record_arguments,
+    resolve_xml,
+)
 from bh_dyn_env.reference import BipedSpec, GaitParameters
 from bh_dyn_env.reference.lipm import as_gait
 from bh_dyn_env.reference.tracking import ReferenceTracker, name_id
@@ -56,8 +65,9 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     ## Action Space
     The action space is a `Box(-1, 1, (14,), float32)`. An action is a normalised torque: the
     actuator's gear is its peak torque from Table II, so action $\pm 1$ gives the peak.
-    Actions outside $[-1, 1]$ are clipped, as MuJoCo's `ctrlrange` does. An action of another shape,
-    not of real numbers, or with a NaN or infinite entry raises a `ValueError` that says which.
+    Actions outside $[-1, 1]$ are clipped, as MuJoCo's `ctrlrange` does. An action of another
+    shape, not of real numbers (booleans are not), or with a NaN or infinite entry raises a
+    `ValueError` that says which.
 
     | Num | Action                          | Control Min | Control Max | Torque range (N m) | Name (in corresponding XML file) | Joint | Type (Unit)  |
     | --- | ------------------------------- | ----------- | ----------- | ------------------ | -------------------------------- | ----- | ------------ |
@@ -261,7 +271,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         include_gait_phase_in_observation: bool = False,
         **kwargs,
     ):
-        utils.EzPickle.__init__(
+        record_arguments(
             self,
             xml_file,
             frame_skip,
@@ -313,18 +323,19 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         self._include_cfrc_ext_in_observation = include_cfrc_ext_in_observation
         self._include_gait_phase_in_observation = include_gait_phase_in_observation
 
-        render_settings = {key: kwargs[key] for key in ("width", "height", "camera_id", "camera_name") if key in kwargs}
-        if "camera_id" not in kwargs and "camera_name" not in kwargs:
+        _check_render_arguments(kwargs, default_camera_config, self.metadata["render_modes"])
+        cameras = {key: kwargs[key] for key in ("camera_id", "camera_name") if key in kwargs}
+        if not cameras:
             kwargs["camera_name"] = "track"  # Gymnasium's default free camera would not follow
         MujocoEnv.__init__(
             self,
             str(resolve_xml(xml_file, self.xml_dir)),  # a bare name is one of the package's files
             frame_skip,
             observation_space=None,
-            default_camera_config=default_camera_config,
+            default_camera_config=copy.deepcopy(default_camera_config),  # read at the first frame, after user edits
             **kwargs,
         )
-        _check_render_arguments(self.model, render_settings)  # the user's; a model without "track" renders free
+        _check_cameras(self.model, cameras)  # the user's; a model without "track" renders free
         self.metadata = {
             "render_modes": ["human", "rgb_array", "depth_array", "rgbd_tuple"],
             "render_fps": int(np.round(1.0 / self.dt)),
@@ -507,20 +518,55 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         return self._get_info(self._measured)
 
 
-def _check_render_arguments(model: mujoco.MjModel, kwargs: dict) -> None:
-    """Refuse render settings that MuJoCo would take silently (an unknown camera name renders the
-    free camera) or die on at the first frame (a camera id out of range, a negative size)."""
+def _check_render_arguments(kwargs: dict, camera_config: object, render_modes: list[str]) -> None:
+    """Refuse render settings of the wrong kind before MujocoEnv takes them: it fails on them deep
+    inside Gymnasium or MuJoCo, at construction or only at the first frame."""
+    render_mode = kwargs.get("render_mode")
+    if render_mode is not None and render_mode not in render_modes:
+        raise ValueError(f"render_mode must be None or one of {render_modes}, got {render_mode!r}")
     for name in ("width", "height"):
         value = kwargs.get(name)
         if value is not None and not (is_integer(value) and value >= 1):
             raise ValueError(f"{name} must be a positive integer, got {value!r}")
     camera_name = kwargs.get("camera_name")
-    if camera_name is not None and (
-        not isinstance(camera_name, str) or mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera_name) < 0
-    ):
+    if camera_name is not None and not isinstance(camera_name, str):
+        raise ValueError(f"camera_name must be the name of a camera of the model, got {camera_name!r}")
+    camera_id = kwargs.get("camera_id")
+    if camera_id is not None and not (is_integer(camera_id) and camera_id >= -1):
+        raise ValueError(f"camera_id must be -1 (the free camera) or a camera's id, got {camera_id!r}")
+    _check_camera_config(camera_config)
+
+
+def _check_camera_config(config: object) -> None:
+    """Apply ``config`` to a scratch MjvCamera, as the renderer does at the first frame, naming what it refuses."""
+    if not isinstance(config, dict):
+        raise ValueError(f"default_camera_config must be a dict of MjvCamera settings, got {config!r}")
+    camera = mujoco.MjvCamera()
+    for key, value in config.items():
+        if not (isinstance(key, str) and hasattr(camera, key)):
+            raise ValueError(f"default_camera_config: MjvCamera has no setting {key!r}, got {config!r}")
+        values = np.asarray(value)
+        if values.dtype.kind not in "fiu" or not np.isfinite(values).all():
+            raise ValueError(f"default_camera_config[{key!r}] must be finite numbers, got {config!r}")
+        try:
+            if isinstance(value, np.ndarray):
+                getattr(camera, key)[:] = value
+            else:
+                setattr(camera, key, value)
+        except (TypeError, ValueError) as error:
+            raise ValueError(
+                f"default_camera_config[{key!r}] is not a valid MjvCamera setting, got {config!r}"
+            ) from error
+
+
+def _check_cameras(model: mujoco.MjModel, kwargs: dict) -> None:
+    """Refuse a camera the model lacks: MuJoCo renders the free camera for an unknown name, and
+    exits the process at the first frame for a camera id out of range."""
+    camera_name = kwargs.get("camera_name")
+    if camera_name is not None and mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera_name) < 0:
         raise ValueError(f"camera_name {camera_name!r} is not a camera of the model")
     camera_id = kwargs.get("camera_id")
-    if camera_id is not None and not (is_integer(camera_id) and -1 <= camera_id < model.ncam):
+    if camera_id is not None and camera_id >= model.ncam:
         raise ValueError(f"camera_id must be -1 (the free camera) or below {model.ncam}, got {camera_id!r}")
 
 

@@ -6,9 +6,9 @@ from typing import Literal
 
 import mujoco
 import numpy as np
-from gymnasium import utils
 from gymnasium.envs.mujoco.humanoid_v5 import DEFAULT_CAMERA_CONFIG
 
+from bh_dyn_env._checks import record_arguments
 from bh_dyn_env.envs import humanoid_model
 from bh_dyn_env.envs.bh_dyn_v0 import BHDynEnv
 from bh_dyn_env.reference import GaitParameters
@@ -233,7 +233,7 @@ class HumanoidLIPMEnv(BHDynEnv):
             **kwargs,
         )
         # Record the arguments as given (the base class saw the resolved path).
-        utils.EzPickle.__init__(
+        record_arguments(
             self,
             xml_file,
             frame_skip,

@@ -6,6 +6,7 @@ import numpy as np
 from gymnasium.spaces import Box
 from gymnasium.utils import EzPickle
 
+from bh_dyn_env._checks import record_arguments
 from bh_dyn_env.envs.bh_dyn_v0 import BHDynEnv
 from bh_dyn_env.rewards import objective_vector
 
@@ -52,7 +53,7 @@ class MOBHDynEnv(BHDynEnv, EzPickle):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        EzPickle.__init__(self, **kwargs)
+        record_arguments(self, **kwargs)
         self.reward_dim = 3
         self.reward_space = Box(low=-np.inf, high=np.inf, shape=(self.reward_dim,), dtype=np.float32)
 
