@@ -19,9 +19,11 @@ or from Python::
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import statistics
+import tempfile
 import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
@@ -45,6 +47,7 @@ __all__ = [
     "OWN_ENV_KWARGS",
     "RobustnessReport",
     "as_policy",
+    "check_policy",
     "check_setup",
     "default_conditions",
     "evaluate",
@@ -376,7 +379,9 @@ def evaluate(
         max_steps: Episode length limit (steps); reaching it counts as survival. The default
             push conditions kick every 2 s: with a limit of 2 s or less no kick acts, they read
             as nominal, and a warning says so.
-        weights: Preference weights for a multi-objective agent (not for a :class:`Baseline`).
+        weights: Preference weights for a multi-objective agent (not for a :class:`Baseline`):
+            one finite non-negative number per objective of the env (else of the agent's
+            ``reward_dim``), not all zero.
         env_kwargs: Keyword arguments for every environment (e.g. ``use_reference=False``);
             not ``max_episode_steps`` (``max_steps`` is the limit) nor
             ``terminate_when_unhealthy=False`` (survival is read from the termination), nor a
@@ -384,7 +389,10 @@ def evaluate(
         policy_name: Name in the report; the policy's class name by default.
 
     Raises:
-        ValueError: Naming the argument, for any of the above.
+        ValueError: Naming the argument, for any of the above; naming the condition, for one
+            that cannot run on ``env_id``; naming the space, for a policy with an observation
+            or action space (an SB3 model's) of another shape than the env's. All before any
+            episode runs.
     """
     conditions = default_conditions(env_id) if conditions is None else tuple(conditions)
     seeds = _checked_seeds(seeds)
@@ -396,20 +404,62 @@ def evaluate(
     env_kwargs = {} if env_kwargs is None else env_kwargs
     check_setup(conditions, env_kwargs)
     results = []
-    for condition in conditions:
-        kwargs = {**env_kwargs, **condition.env_kwargs}
+    with contextlib.ExitStack() as open_envs:
+        # Every condition's env and policy first: one that cannot run fails before any episode.
+        envs = [open_envs.enter_context(_condition_env(env_id, c, env_kwargs, max_steps)) for c in conditions]
+        for condition, env in zip(conditions, envs, strict=True):
+            _warn_if_never_pushed(env, condition.name, max_steps)
+        check_policy(policy, envs[0], env_id)
+        if weights is not None:  # as many as the env's objectives, or else the agent's
+            dim = getattr(envs[0].unwrapped, "reward_dim", getattr(policy, "reward_dim", None))
+            weights = _checked_weights(weights, dim)
+        acts = [_make_policy(policy, env, weights) for env in envs]
+        for condition, env, act in zip(conditions, envs, acts, strict=True):
+            episodes = tuple(_run_episode(env, act, seed, max_steps) for seed in seeds)
+            results.append(ConditionResult(condition.name, condition.description, episodes))
+    if policy_name is None:
+        policy_name = policy.name if isinstance(policy, Baseline) else type(policy).__name__
+    return RobustnessReport(env_id, policy_name, max_steps, seeds, tuple(results))
+
+
+def _condition_env(env_id: str, condition: Condition, env_kwargs: Mapping[str, Any], max_steps: int) -> gym.Env:
+    """The env of one condition, wrapped, or a ValueError naming the condition that cannot be run on ``env_id``."""
+    kwargs = {**env_kwargs, **condition.env_kwargs}
+    try:
         env = gym.make(env_id, max_episode_steps=max_steps, disable_env_checker=True, **kwargs)
         require_measurable(env, env_id)
         if condition.wrap is not None:
             env = condition.wrap(env)
-            _warn_if_never_pushed(env, condition.name, max_steps)
-        act = _make_policy(policy, env, weights)
-        episodes = tuple(_run_episode(env, act, seed, max_steps) for seed in seeds)
-        results.append(ConditionResult(condition.name, condition.description, episodes))
-        env.close()
-    if policy_name is None:
-        policy_name = policy.name if isinstance(policy, Baseline) else type(policy).__name__
-    return RobustnessReport(env_id, policy_name, max_steps, seeds, tuple(results))
+    except (gym.error.Error, TypeError, ValueError) as error:
+        raise ValueError(f"condition {condition.name!r} cannot run on {env_id!r} with {kwargs}: {error}") from error
+    return env
+
+
+def check_policy(policy: Any, env: gym.Env, env_id: str) -> None:
+    """Refuse a policy with spaces (an SB3 model's) other than ``env``'s: it was trained on another setup.
+
+    Raises:
+        ValueError: Naming the space that differs and both shapes.
+    """
+    for name in ("observation_space", "action_space"):
+        expected = getattr(policy, name, None)
+        given = getattr(env, name)
+        if isinstance(expected, gym.spaces.Box) and expected.shape != given.shape:
+            raise ValueError(
+                f"the policy's {name} has shape {expected.shape}, {env_id!r}'s {given.shape}: "
+                "was it trained on another environment, or with other env_kwargs?"
+            )
+
+
+def _checked_weights(weights: Any, dim: int | None) -> np.ndarray:
+    """Preference weights as a float32 vector of ``dim`` (if known) non-negative finite entries, not all zero."""
+    count = "one or more" if dim is None else str(dim)
+    given = np.asarray(weights) if isinstance(weights, Sequence | np.ndarray) and not isinstance(weights, str) else None
+    w = given.astype(np.float64) if given is not None and given.dtype.kind in "fiu" else None
+    shape_ok = w is not None and w.ndim == 1 and w.size >= 1 and (dim is None or w.size == dim)
+    if not (shape_ok and np.isfinite(w).all() and (w >= 0).all() and w.any()):
+        raise ValueError(f"weights must be {count} finite non-negative numbers, not all zero, got {weights!r}")
+    return w.astype(np.float32)
 
 
 def _warn_if_never_pushed(env: gym.Env, condition: str, max_steps: int) -> None:
@@ -420,7 +470,7 @@ def _warn_if_never_pushed(env: gym.Env, condition: str, max_steps: int) -> None:
         warnings.warn(
             f"condition {condition!r} kicks every {push.interval_steps} steps, but max_steps={max_steps}: "
             f"no kick acts within an episode, so it measures the nominal gait",
-            stacklevel=3,
+            stacklevel=3,  # the caller of evaluate()
         )
 
 
@@ -432,6 +482,8 @@ def check_setup(conditions: Sequence[Condition], env_kwargs: Mapping[str, Any]) 
             limit or turns termination off, or a condition's keyword would replace a different
             value of ``env_kwargs`` (the rough ground's ``xml_file``).
     """
+    if not isinstance(env_kwargs, Mapping):
+        raise ValueError(f"env_kwargs must be a mapping of keyword arguments, got {env_kwargs!r}")
     _check_env_kwargs("env_kwargs", env_kwargs)
     if not conditions or not all(isinstance(c, Condition) for c in conditions):
         raise ValueError(f"conditions must be one or more Condition, got {conditions!r}")
@@ -509,6 +561,28 @@ def _json_object(text: str) -> dict[str, Any]:
     return value
 
 
+def _writable_outputs(parser: argparse.ArgumentParser, out: Path, overwrite: bool) -> tuple[Path, Path]:
+    """The JSON and plot paths in ``out``, made and tried for writing; else the parser's error, which names why."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=out).close()
+    except (FileExistsError, NotADirectoryError) as error:
+        parser.error(f"--out {out} cannot be a folder: {error}")
+    except OSError as error:  # read-only, no permission, a virtual file system
+        parser.error(f"--out {out} cannot be written to: {error}")
+    json_path, plot_path = out / "robustness.json", out / "robustness.png"
+    folders = [path.name for path in (json_path, plot_path) if path.is_dir()]
+    if folders:
+        parser.error(f"--out {out} holds a folder named {' and '.join(folders)}, where the results would be written")
+    earlier = [path.name for path in (json_path, plot_path) if path.exists()]
+    if earlier and not overwrite:  # a second policy evaluated into the same folder must not erase the first
+        parser.error(
+            f"--out {out} holds {' and '.join(earlier)} of an earlier evaluation: "
+            "choose another --out, or pass --overwrite to replace them"
+        )
+    return json_path, plot_path
+
+
 def main(argv: Sequence[str] | None = None) -> RobustnessReport:
     names = [c.name for c in default_conditions("bh-dyn-v0")]
     parser = argparse.ArgumentParser(
@@ -517,7 +591,7 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     parser.add_argument("--policy", default="zero", help="zero, random, hold, or the path of a saved SB3 model")
-    parser.add_argument("--algo", default="sac", help="SB3 algorithm of a saved model (sac, td3, ...)")
+    parser.add_argument("--algo", help="SB3 algorithm of a saved model (sac, td3, ...); sac if not given")
     parser.add_argument("--env", default="bh-dyn-v0", help="environment id")
     parser.add_argument(
         "--env-kwargs",
@@ -544,18 +618,27 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
         if value < 1:
             parser.error(f"{option} must be a positive integer, got {value}")
     if args.policy in BASELINES:
+        if args.algo is not None:
+            parser.error(f"--algo {args.algo!r} was given, but the baseline {args.policy!r} is no saved model")
         policy = BASELINES[args.policy]
     elif Path(args.policy).is_file():
         try:
-            policy = _load_sb3(args.policy, args.algo)
+            policy = _load_sb3(args.policy, args.algo or "sac")
         except ValueError as error:
             parser.error(str(error))
     else:
         parser.error(f"--policy {args.policy!r} is neither a baseline ({', '.join(BASELINES)}) nor a file")
     try:  # an unknown id or keyword, named here rather than in a traceback from gym.make
-        gym.make(args.env, **args.env_kwargs).close()
+        probe = gym.make(args.env, **args.env_kwargs)
     except (gym.error.Error, TypeError, ValueError) as error:
         parser.error(f"cannot make --env {args.env!r} with --env-kwargs {json.dumps(args.env_kwargs)}: {error}")
+    try:  # an env of another package, or a model trained on another observation: named before --out is made
+        require_measurable(probe, args.env)
+        check_policy(policy, probe, args.env)
+    except ValueError as error:
+        parser.error(str(error))
+    finally:
+        probe.close()
     available = default_conditions(args.env)
     chosen = args.conditions or [c.name for c in available]
     unavailable = set(chosen) - {c.name for c in available}
@@ -566,17 +649,7 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
         check_setup(conditions, args.env_kwargs)
     except ValueError as error:
         parser.error(str(error))
-    try:  # before the episodes run, not after
-        args.out.mkdir(parents=True, exist_ok=True)
-    except (FileExistsError, NotADirectoryError) as error:
-        parser.error(f"--out {args.out} cannot be a folder: {error}")
-    json_path, plot_path = args.out / "robustness.json", args.out / "robustness.png"
-    earlier = [path.name for path in (json_path, plot_path) if path.exists()]
-    if earlier and not args.overwrite:  # a second policy evaluated into the same folder must not erase the first
-        parser.error(
-            f"--out {args.out} holds {' and '.join(earlier)} of an earlier evaluation: "
-            "choose another --out, or pass --overwrite to replace them"
-        )
+    json_path, plot_path = _writable_outputs(parser, args.out, args.overwrite)  # before the episodes, not after
     try:
         report = evaluate(policy, args.env, conditions, range(args.seeds), args.max_steps, env_kwargs=args.env_kwargs)
     except ValueError as error:  # anything else evaluate refuses

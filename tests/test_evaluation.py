@@ -8,6 +8,7 @@ import re
 import subprocess
 import sys
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import mujoco
@@ -418,8 +419,9 @@ def test_evaluate_reports_every_quantity(tmp_path):
 def test_pushes_beyond_the_episode_warn():
     """A push condition whose first kick cannot act before max_steps warns that it measures the nominal gait."""
     pushed = [c for c in default_conditions() if c.name == "push_0.3"]
-    with pytest.warns(UserWarning, match="'push_0.3' kicks every 200 steps, but max_steps=200"):
+    with pytest.warns(UserWarning, match="'push_0.3' kicks every 200 steps, but max_steps=200") as warned:
         evaluate(BASELINES["zero"], conditions=pushed, seeds=(0,), max_steps=200)
+    assert warned[0].filename == __file__  # the line that called evaluate
     often = Condition("often", "", lambda env: Push(env, speed=0.3, interval=0.04))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -537,6 +539,46 @@ def test_evaluate_refuses_what_it_would_silently_change(arguments, message):
         evaluate(BASELINES["zero"], **{"max_steps": 5, **arguments})
 
 
+def test_evaluate_checks_every_condition_before_any_episode():
+    """A condition that cannot run on the env (the biped's rough scene on the humanoid) is named before the
+    first condition's episodes: they ran, and were lost, before."""
+    actions = []
+    policy = lambda obs: actions.append(obs) or np.zeros(17, dtype=np.float32)  # noqa: E731
+    unpushed = [c for c in default_conditions("bh-dyn-v0") if not c.name.startswith("push")]  # no kick in 5 steps
+    with pytest.raises(ValueError, match="condition 'rough_0.03' cannot run on 'humanoid-lipm-v0'.*scene_rough.xml"):
+        evaluate(policy, env_id="humanoid-lipm-v0", conditions=unpushed, seeds=(0,), max_steps=5)
+    assert actions == []
+
+
+class WeightedAgent:
+    """morl-baselines' evaluation interface, eval(obs, w), recording the weights it is given."""
+
+    def __init__(self):
+        self.weights = []
+
+    def eval(self, obs, w):
+        self.weights.append(w)
+        return np.zeros(14, dtype=np.float32)
+
+
+@pytest.mark.parametrize(
+    "weights",
+    [[np.nan] * 3, [1.0], [-1.0, 0.0, 2.0], [0.0, 0.0, 0.0], 1.0, "abc", [True, False, False], [[0.5, 0.5, 0.0]]],
+)
+def test_evaluate_refuses_weights_the_agent_cannot_use(weights):
+    """Weights must be one finite non-negative number per objective, not all zero: they reached the agent as
+    given before (a NaN, a wrong length, a scalar), or failed in NumPy without naming weights."""
+    agent = WeightedAgent()
+    with pytest.raises(ValueError, match="weights must be 3 finite non-negative numbers, not all zero"):
+        evaluate(agent, env_id="mo-bh-dyn-v0", weights=weights, conditions=default_conditions()[:1], max_steps=5)
+    assert agent.weights == []
+    evaluate(agent, env_id="mo-bh-dyn-v0", weights=(0.2, 0.3, 0.5), conditions=default_conditions()[:1], seeds=(0,),
+             max_steps=3)  # fmt: skip
+    assert len(agent.weights) == 3 and all(w.tolist() == pytest.approx([0.2, 0.3, 0.5]) for w in agent.weights)
+    with pytest.raises(ValueError, match="env_kwargs must be a mapping"):
+        evaluate(agent, env_id="mo-bh-dyn-v0", weights=(1, 0, 0), env_kwargs=[("use_reference", False)])
+
+
 def test_evaluate_takes_a_condition_keyword_of_the_same_value():
     """Only a different value clashes: the rough scene given for every condition is the rough condition's own."""
     rough = [c for c in default_conditions() if c.name.startswith("rough")]
@@ -562,6 +604,8 @@ def test_evaluation_command_checks_the_output_folder_first(tmp_path, capsys):
         (["--algo", "ppo2", "--policy", __file__], "--algo 'ppo2' is not a Stable-Baselines3 algorithm"),
         (["--policy", __file__], "is not a SAC model"),  # not a zip file: SB3's ValueError traceback before
         (["--env-kwargs", '{"max_episode_steps": 5}'], "must not set max_episode_steps"),
+        (["--env", "Humanoid-v5"], "'Humanoid-v5' is not an environment of bh_dyn_env"),  # after --out was made
+        (["--algo", "td3"], "--algo 'td3' was given, but the baseline 'zero' is no saved model"),  # ignored before
     ],
 )
 def test_evaluation_command_names_bad_options(arguments, message, tmp_path, capsys):
@@ -571,6 +615,34 @@ def test_evaluation_command_names_bad_options(arguments, message, tmp_path, caps
         evaluation_main([*arguments, "--seeds", "1", "--max-steps", "5", "--out", str(tmp_path / "out")])
     assert stopped.value.code == 2 and message in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.skipif(not Path("/sys/kernel").is_dir(), reason="Linux's /sys is a folder nobody can write into")
+def test_evaluation_command_checks_the_output_folder_can_be_written(tmp_path, capsys):
+    """An --out that exists but cannot be written into, or one that cannot be made, stops the command before any
+    episode; so does a folder in --out where a result file would go. All ran their episodes, then failed."""
+    for out, problem in (("/sys", "cannot be written to"), ("/sys/bh_dyn_env_results", "cannot be written to")):
+        with pytest.raises(SystemExit) as stopped:
+            evaluation_main(["--out", out, "--seeds", "1", "--max-steps", "5"])
+        assert stopped.value.code == 2 and f"--out {out} {problem}" in capsys.readouterr().err
+    (tmp_path / "robustness.json").mkdir()
+    with pytest.raises(SystemExit) as stopped:
+        evaluation_main(["--out", str(tmp_path), "--overwrite", "--seeds", "1", "--max-steps", "5"])
+    assert stopped.value.code == 2 and "holds a folder named robustness.json" in capsys.readouterr().err
+
+
+def test_evaluation_command_names_a_model_of_another_observation(tmp_path, capsys):
+    """A model trained with other env keywords (here without cinert) is named before --out is made; its
+    predictions failed in the first episode before."""
+    from stable_baselines3 import SAC
+
+    SAC("MlpPolicy", gym.make("bh-dyn-v0", include_cinert_in_observation=False), device="cpu").save(tmp_path / "m")
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as stopped:
+        evaluation_main(["--policy", str(tmp_path / "m.zip"), "--seeds", "1", "--max-steps", "5", "--out", str(out)])
+    error = " ".join(capsys.readouterr().err.split())
+    assert stopped.value.code == 2 and "observation_space has shape (275,), 'bh-dyn-v0''s (455,)" in error
+    assert not out.exists()
 
 
 def test_evaluation_command_names_a_zip_that_is_no_sb3_model(tmp_path, capsys):
