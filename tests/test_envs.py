@@ -506,6 +506,25 @@ def test_healthy_reward_only_while_healthy():
     assert not 0.8 < env.unwrapped.data.qpos[2] < 1.5
 
 
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_a_state_set_between_steps_is_no_motion(env_id):
+    """The step's displacement starts from the CoM before its physics, as in Gymnasium's envs: a robot moved
+    1 m by set_state between steps earns what its unmoved twin earns (it read 100 m/s and 1000 forward)."""
+    moved, twin = make(env_id), make(env_id)
+    action = np.full(moved.action_space.shape, 0.1, dtype=np.float32)
+    for env in (moved, twin):
+        env.reset(seed=0)
+        env.step(action)
+    for env, shift in ((moved, 1.0), (twin, 0.0)):  # both set: set_state's mj_forward changes the solver's warm start
+        qpos = env.unwrapped.data.qpos.copy()
+        qpos[:2] += shift
+        env.unwrapped.set_state(qpos, env.unwrapped.data.qvel.copy())
+    moved_info, twin_info = moved.step(action)[4], twin.step(action)[4]
+    for key in ("x_velocity", "y_velocity", "reward_forward", "reward_efficiency"):
+        assert moved_info[key] == pytest.approx(twin_info[key], abs=1e-6), key  # the floor is flat
+    np.testing.assert_allclose(moved_info["com"][:2], twin_info["com"][:2] + 1.0, atol=1e-9)
+
+
 @pytest.mark.parametrize("steps_before", [0, 1, 10])
 def test_physics_divergence_ends_the_episode(tmp_path, monkeypatch, steps_before):
     """MuJoCo resets a diverged simulation to qpos0; the env counts that unhealthy, not a fresh start."""
@@ -515,11 +534,17 @@ def test_physics_divergence_ends_the_episode(tmp_path, monkeypatch, steps_before
     hold = np.zeros(14, dtype=np.float32)
     for _ in range(steps_before):
         assert not env.step(hold)[2]
-    env.unwrapped.data.qvel[:] = 1e12  # beyond MuJoCo's mjMAXVAL: it warns and resets the state
+    base = env.unwrapped
+    qpos = base.data.qpos.copy()
+    qpos[1] += 3.0  # 3 m ahead: MuJoCo's reset to qpos0 jumps 3 m back
+    base.set_state(qpos, base.data.qvel.copy())
+    base.data.qvel[:] = 1e12  # beyond MuJoCo's mjMAXVAL: it warns and resets the state
     _, _, terminated, _, info = env.step(hold)
-    assert env.unwrapped.data.warning[mujoco.mjtWarning.mjWARN_BADQVEL].number > 0
+    assert base.data.warning[mujoco.mjtWarning.mjWARN_BADQVEL].number > 0
     assert terminated and info["reward_survive"] == 0.0
-    assert not env.unwrapped.is_healthy
+    assert not base.is_healthy and base.diverged
+    # The jump is no motion of the robot's: it read -3000 forward and nearly K_e efficiency.
+    assert info["reward_forward"] == info["reward_efficiency"] == info["x_velocity"] == info["y_velocity"] == 0.0
     env.reset(seed=0)
     assert env.unwrapped.is_healthy and not env.step(hold)[2]
 

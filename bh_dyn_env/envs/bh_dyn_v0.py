@@ -162,6 +162,12 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     - *ctrl* $R_c = -w_{ctrl} \lVert a \rVert^2$ of the clipped action; $w_{ctrl}$ =
       `ctrl_cost_weight` (default 0.1).
 
+    The step's CoM displacement, which the forward and efficiency terms read, runs from the CoM
+    before the step's physics to the CoM after it, as in Gymnasium's environments: a state set
+    between steps (`set_state`, a reset onto a reference sample) is no motion. Once MuJoCo has
+    reset a diverged simulation (see Episode End) the displacement counts as zero, so its jump
+    to `qpos0` pays no forward or efficiency reward.
+
     `info` also holds the waist's `x_position` and `y_position`, the CoM's `x_velocity` and
     `y_velocity` over the step, the CoM itself (`com`), the reference sample in use
     (`reference_com`, `reference_feet` (right, left), `reference_joints`), the squared
@@ -369,13 +375,13 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         self._tracker = ReferenceTracker(model, self.data, self.biped_spec, self.tracked_joints, self.gait, self._dt)
         self.reference = self._tracker.reference
         self._step_index = 0
-        self._com = [0.0, 0.0, 0.0]
 
         self._obs_views = self._observation_views()
         # Each MjData attribute access builds a new array; these views are bound once (MjData's
         # buffers never move) because the step reads them every time.
         d = self.data
         self._qpos, self._qvel, self._ctrl, self._qfrc_actuator = d.qpos, d.qvel, d.ctrl, d.qfrc_actuator
+        self._root_com = d.subtree_com[self._root]  # the whole-body CoM, as the tracker measures it
         self._warning_counts = d.warning.number
         self.observation_structure = {
             "skipped_qpos": 2 * exclude_current_positions_from_observation,
@@ -404,9 +410,13 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         ``qpos0`` and counts a warning, which stays until reset; the episode counts as
         unhealthy from then on, even when the reset posture stands.
         """
+        return self._min_z < self._qpos[2] < self._max_z and not self.diverged
+
+    @property
+    def diverged(self) -> bool:
+        """Whether MuJoCo reset a diverged simulation since the last reset of the environment."""
         warnings = self._warning_counts
-        diverged = warnings[_BADQPOS] or warnings[_BADQVEL] or warnings[_BADQACC]
-        return self._min_z < self._qpos[2] < self._max_z and not diverged
+        return bool(warnings[_BADQPOS] or warnings[_BADQVEL] or warnings[_BADQACC])
 
     def _observation_views(self) -> list[np.ndarray]:
         """Views of the observed MjData fields; MjData's buffers never move, so they stay live."""
@@ -433,6 +443,8 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         action = checked_action(action, self._action_shape)
         d = self.data
         np.minimum(np.maximum(action, self._ctrl_low), self._ctrl_high, out=self._ctrl)
+        # Measured before the physics, as Gymnasium's envs do: the state may have been set since the last step.
+        x_before, y_before, z_before = self._root_com.tolist()
         mujoco.mj_step(self.model, d, nstep=self.frame_skip)
         if self._include_cfrc_ext_in_observation:
             # cfrc_ext is filled by the RNE post-constraint pass only (MuJoCo >= 2.0).
@@ -442,11 +454,12 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
             self._tracker.ensure(self._step_index)
 
         measured = self._tracker.measure()
-        (x_before, y_before, z_before), com = self._com, measured[0:3].tolist()
-        self._com = com
-        displacement = (com[0] - x_before, com[1] - y_before, com[2] - z_before)
+        x, y, z = measured[0:3].tolist()
+        diverged = self.diverged
+        healthy = self._min_z < self._qpos[2] < self._max_z and not diverged
+        # MuJoCo's reset of a diverged state to qpos0 is no motion of the robot's: it pays no progress.
+        displacement = (0.0, 0.0, 0.0) if diverged else (x - x_before, y - y_before, z - z_before)
         observation = self._get_obs()
-        healthy = self.is_healthy
         tracking_error = self._tracker.errors(measured, self._step_index)
         power = mechanical_power(self._qfrc_actuator, self._qvel)
         reward, reward_info = self._get_rew(displacement, tracking_error, power, healthy)
@@ -511,7 +524,6 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
             mujoco.mj_rnePostConstraint(self.model, self.data)  # as after each step: the first cfrc_ext is not zeros
         self._step_index = 0
         self._measured = self._tracker.measure()
-        self._com = self._measured[0:3].tolist()
         return self._get_obs()
 
     def _get_reset_info(self) -> dict:

@@ -101,6 +101,9 @@ class HumanoidLIPMEnv(BHDynEnv):
     - *ctrl* $R_c = -w_{ctrl} \lVert a \rVert^2$ of the clipped action; $w_{ctrl}$ =
       `ctrl_cost_weight` (default 0.1, as in `Humanoid-v5`).
 
+    The displacement runs from the CoM before the step's physics to the CoM after it, and counts
+    as zero once MuJoCo has reset a diverged simulation, as in `bh-dyn-v0`.
+
     `Humanoid-v5`'s contact cost is not part of the reward. `info` also holds the torso's
     `x_position` and `y_position`, the CoM's `x_velocity` and `y_velocity`, `com`, the
     reference sample in use (`reference_com`, `reference_feet` (right, left),
