@@ -71,7 +71,9 @@ class Push(_SeededWrapper):
         env: A MuJoCo environment whose root body has a free joint.
         speed: Size of each kick (m/s), added to the root's horizontal velocity.
         interval: Time between kicks (s), rounded to whole control steps; the first comes one
-            interval after reset.
+            interval after reset. A kick lands at the start of the step after its interval:
+            the observation each step returns is the simulation's state, and the policy meets
+            the kick, unforeseen, in the step it acts on.
         root_body: The kicked body; by default ``env.unwrapped.biped_spec.root_body``.
 
     Example:
@@ -112,14 +114,13 @@ class Push(_SeededWrapper):
         return self.env.reset(seed=seed, options=options)
 
     def step(self, action):
-        result = self.env.step(action)
-        self._steps += 1
-        if self._steps % self._every == 0:
+        if self._steps and self._steps % self._every == 0:
             angle = self._rng.uniform(0, 2 * math.pi)
             qvel = self.env.unwrapped.data.qvel
             qvel[self._dof] += self._speed * math.cos(angle)
             qvel[self._dof + 1] += self._speed * math.sin(angle)
-        return result
+        self._steps += 1
+        return self.env.step(action)
 
 
 def _default_root_body(base: gym.Env) -> str:

@@ -40,8 +40,16 @@ def trajectory(env: gym.Env, seed: int, steps: int = 40) -> np.ndarray:
     return np.array(out)
 
 
+class StepEntry(gym.Wrapper):
+    """Records the simulation's joint velocities as each step begins, below the wrappers over it."""
+
+    def step(self, action):
+        self.qvel = self.env.unwrapped.data.qvel.copy()
+        return self.env.step(action)
+
+
 WRAPPERS = {
-    "push": lambda env: Push(env, speed=0.5, interval=0.1),
+    "push": lambda env: Push(StepEntry(env), speed=0.5, interval=0.1),
     "friction": lambda env: FrictionScale(env, scale=(0.4, 1.6)),
     "mass": lambda env: MassScale(env, scale=(0.7, 1.3)),
     "obs_noise": lambda env: ObservationNoise(env, sigma=0.05),
@@ -55,14 +63,17 @@ def make(name: str) -> gym.Env:
 
 
 def first_kick(pushed: Push, twin: gym.Env) -> np.ndarray:
-    """Steps a pushed env and its unpushed twin, from the same state, with zero torque for one interval;
-    returns the velocity kick at its end, after checking that no step before it kicked."""
+    """Steps a Push over a StepEntry and its unpushed twin, from the same state, with zero torque for one
+    interval and one step more; returns the velocity kick that last step began with, after checking that no
+    step before it began with one and that every step's observed velocities are the pushed simulation's."""
     zero = np.zeros(pushed.action_space.shape, dtype=np.float32)
-    for step in range(1, pushed.interval_steps + 1):
-        pushed.step(zero)
+    for step in range(1, pushed.interval_steps + 2):
+        obs = pushed.step(zero)[0]
+        before = twin.unwrapped.data.qvel.copy()
         twin.step(zero)
-        kick = pushed.unwrapped.data.qvel - twin.unwrapped.data.qvel
-        if step < pushed.interval_steps:
+        np.testing.assert_array_equal(obs[19:39], pushed.unwrapped.data.qvel)  # the card's qvel slice
+        kick = pushed.env.qvel - before
+        if step <= pushed.interval_steps:
             np.testing.assert_array_equal(kick, 0.0)
     return kick
 
@@ -99,8 +110,8 @@ def test_perturbation_changes_the_run(name):
 
 
 def test_push_kicks_root_velocity_by_speed():
-    """At the first interval the root's horizontal velocity differs from an unpushed twin by `speed`."""
-    pushed = Push(gym.make("bh-dyn-v0"), speed=0.7, interval=0.05)  # every 5 steps
+    """The step after the first interval begins with the root's horizontal velocity `speed` off an unpushed twin's."""
+    pushed = Push(StepEntry(gym.make("bh-dyn-v0")), speed=0.7, interval=0.05)  # every 5 steps
     twin = gym.make("bh-dyn-v0")
     pushed.reset(seed=0)
     twin.reset(seed=0)
@@ -294,7 +305,8 @@ def test_scales_and_push_accept_arrays_and_any_humanoid():
     assert 0.5 <= ratio[0] <= 0.6 and np.allclose(ratio, ratio[0])
     push = Push(gym.make("Humanoid-v5"), speed=1.0, interval=0.015, root_body="torso")
     push.reset(seed=0)
-    push.step(np.zeros(17, dtype=np.float32))
+    for _ in range(2):  # the kick after the first step lands as the second begins
+        push.step(np.zeros(17, dtype=np.float32))
     assert np.hypot(*push.unwrapped.data.qvel[:2]) > 0.5
 
 
