@@ -37,10 +37,19 @@ class Args:
 
     def __post_init__(self) -> None:
         # A ratio to sigma needs sigma > 0, and a standard deviation two draws or more.
-        if not all(math.isfinite(s) and s > 0 for s in self.sigmas):
-            raise ValueError(f"sigmas must be positive numbers, got {self.sigmas}")
+        if not self.sigmas or not all(math.isfinite(s) and s > 0 for s in self.sigmas):
+            raise ValueError(f"sigmas must be one or more positive numbers, got {self.sigmas}")
         if self.steps < 2:
             raise ValueError(f"steps must be at least 2, got {self.steps}")
+        if self.seed < 0:
+            raise ValueError(f"seed must be non-negative, got {self.seed}")
+        if not self.env_ids:
+            raise ValueError("env_ids must name one or more environments")
+        for env_id in self.env_ids:  # all of them before the first is measured
+            try:
+                gym.spec(env_id.split(":")[-1])
+            except gym.error.Error as error:
+                raise ValueError(f"env_ids: {env_id!r} is not a registered environment ({error})") from error
 
 
 def applied_controls(env_id: str, sigma: float, steps: int, seed: int) -> tuple[np.ndarray, np.ndarray]:

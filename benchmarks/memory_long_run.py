@@ -36,6 +36,12 @@ class Args:
     """Also write the readings to this JSON file."""
 
     def __post_init__(self) -> None:
+        try:
+            action_space = gym.spec(self.env_id.split(":")[-1]).make(disable_env_checker=True).action_space
+        except gym.error.Error as error:
+            raise ValueError(f"env_id: {self.env_id!r} is not a registered environment ({error})") from error
+        if not isinstance(action_space, gym.spaces.Box):
+            raise ValueError(f"env_id: {self.env_id!r} has a {type(action_space).__name__} action space, not a Box")
         # Growth compares two readings or more, each after at least one step past the warm-up.
         if self.samples < 2:
             raise ValueError(f"samples must be at least 2, got {self.samples}")
@@ -45,6 +51,8 @@ class Args:
             raise ValueError(f"steps must be at least warmup + samples, {self.warmup + self.samples}, got {self.steps}")
         if self.json_out is not None and not self.json_out.parent.is_dir():
             raise ValueError(f"json_out: no folder {str(self.json_out.parent)!r} to write {self.json_out.name} into")
+        if self.json_out is not None and self.json_out.is_dir():  # found only at the end, after the work
+            raise ValueError(f"json_out: {str(self.json_out)!r} is a folder; name the file to write")
 
 
 def rss_mb() -> float:
@@ -62,7 +70,8 @@ def main(args: Args) -> dict:
 
     def run(steps: int) -> None:
         nonlocal episodes
-        for action in rng.uniform(-1, 1, (steps, *env.action_space.shape)).astype(np.float32):
+        space = env.action_space
+        for action in rng.uniform(space.low, space.high, (steps, *space.shape)).astype(space.dtype):
             _, _, terminated, truncated, _ = env.step(action)
             if terminated or truncated:
                 env.reset()

@@ -81,6 +81,8 @@ class Args:
             raise ValueError(f"sac_updates ({self.sac_updates}) must be at least sac_rounds ({self.sac_rounds})")
         if self.json_out is not None and not self.json_out.parent.is_dir():
             raise ValueError(f"json_out: no folder {str(self.json_out.parent)!r} to write {self.json_out.name} into")
+        if self.json_out is not None and self.json_out.is_dir():  # found only at the end, after the work
+            raise ValueError(f"json_out: {str(self.json_out)!r} is a folder; name the file to write")
 
 
 def summary(samples: list[float]) -> dict[str, float]:

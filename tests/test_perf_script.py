@@ -116,6 +116,12 @@ def test_action_noise_script_measures_the_applied_noise():
         ("memory_long_run.py", ["--steps", "5000"], "steps must be at least warmup + samples"),  # an IndexError
         ("memory_long_run.py", ["--samples", "0"], "samples must be at least 2"),  # a ZeroDivisionError
         ("memory_long_run.py", ["--json-out", "no/such/folder/m.json"], "json_out: no folder 'no/such/folder'"),
+        ("memory_long_run.py", ["--json-out", "benchmarks"], "json_out: 'benchmarks' is a folder"),  # at the end
+        ("perf_env.py", ["--json-out", "benchmarks"], "json_out: 'benchmarks' is a folder"),
+        ("memory_long_run.py", ["--env-id", "CartPole-v1"], "CartPole-v1' has a Discrete action space"),  # an assert
+        ("action_noise_stats.py", ["--env-ids", "bh-dyn-v0", "nope-v0"], "'nope-v0' is not a registered environment"),
+        ("action_noise_stats.py", ["--seed", "-1"], "seed must be non-negative"),  # Gymnasium's traceback
+        ("action_noise_stats.py", ["--sigmas"], "sigmas must be one or more"),  # exited 0 with no results
         ("perf_env.py", ["--repeats", "0"], "repeats must be a positive integer"),  # a StatisticsError
         ("perf_env.py", ["--sac-rounds", "0"], "sac_rounds must be a positive integer"),  # a ZeroDivisionError
         ("perf_env.py", ["--steps", "0"], "steps must be a positive integer"),  # "not the same states"
