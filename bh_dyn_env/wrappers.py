@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 from gymnasium.spaces import Box
 from numpy.typing import ArrayLike
@@ -134,6 +135,14 @@ def _tracked_joints(joints: Sequence[str] | None, base: gym.Env, spec: BipedSpec
     names = isinstance(joints, Sequence) and not isinstance(joints, str) and all(isinstance(n, str) for n in joints)
     if not (names and joints):
         raise ValueError(f"joints must be a non-empty sequence of joint names, got {joints!r}")
+    if len(set(joints)) != len(joints):  # a joint named twice would count twice
+        raise ValueError(f"joints must be distinct, got {joints!r}")
+    model, scalar = base.model, (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+    for name in joints:  # a missing name is the tracker's to report
+        joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if joint >= 0 and int(model.jnt_type[joint]) not in scalar:
+            kind = mujoco.mjtJoint(model.jnt_type[joint]).name.removeprefix("mjJNT_").lower()
+            raise ValueError(f"joints: {name!r} is a {kind} joint; only hinge and slide joints have one angle to track")
     return tuple(joints)
 
 
@@ -184,9 +193,9 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
             0.01 s control period.
         home: The posture the reference starts from; by default ``spec.keyframe`` (``qpos0``
             without one).
-        joints: The joints whose angles are tracked; by default the env's ``tracked_joints``
-            where it has them (the package's envs, so the term is exactly theirs), else
-            ``spec.leg_joints``.
+        joints: The distinct hinge (or slide) joints whose angles are tracked; by default the
+            env's ``tracked_joints`` where it has them (the package's envs, so the term is
+            exactly theirs), else ``spec.leg_joints``.
         robustness_reward_weight: $K_r$.
         com_tracking_weight: $w_c$.
         feet_tracking_weight: $w_f$.

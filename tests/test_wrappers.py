@@ -378,6 +378,11 @@ def test_tracking_wrapper_arguments_are_validated():
             LIPMTrackingReward(gym.make("Humanoid-v5"), spec, gait, joints=joints)
     with pytest.raises(ValueError, match="no_such_joint"):
         LIPMTrackingReward(gym.make("Humanoid-v5"), spec, gait, joints=["no_such_joint"])
+    # Both were tracked without a word: the free joint's x as an angle, a knee twice.
+    with pytest.raises(ValueError, match="joints: 'root' is a free joint; only hinge and slide joints"):
+        LIPMTrackingReward(gym.make("Humanoid-v5"), spec, gait, joints=["right_knee", "root"])
+    with pytest.raises(ValueError, match=r"joints must be distinct, got \['right_knee', 'right_knee'\]"):
+        LIPMTrackingReward(gym.make("Humanoid-v5"), spec, gait, joints=["right_knee", "right_knee"])
 
 
 def test_tracking_wrapper_records_its_joints():
