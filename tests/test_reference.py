@@ -333,6 +333,17 @@ def test_an_interrupted_save_leaves_the_earlier_file(reference, tmp_path, monkey
     with pytest.raises(OSError, match="disk full"):
         reference.save(path)
     np.testing.assert_array_equal(ReferenceTrajectory.load(path).qpos, reference.qpos)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["walk.npz"]  # the half archive is gone too
+
+
+def test_save_onto_a_folder_is_named_and_leaves_nothing(reference, tmp_path):
+    """A folder given as the path is named, before any writing: the save failed at the rename and left its
+    partial archive beside the folder."""
+    folder = tmp_path / "refs"
+    folder.mkdir()
+    with pytest.raises(IsADirectoryError, match="refs': it is a folder, name a file"):
+        reference.save(folder)
+    assert [p.name for p in tmp_path.iterdir()] == ["refs"] and not any(folder.iterdir())
 
 
 def test_rebuild_removes_stale_files_only_after_writing(tmp_path, monkeypatch):

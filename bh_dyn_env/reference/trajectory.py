@@ -108,15 +108,23 @@ class ReferenceTrajectory:
         """Write the trajectory to ``path``, as it is named (an ``.npz`` archive; no suffix is added).
 
         The archive is written beside ``path`` and then renamed onto it, so an interrupted save
-        never leaves a half-written file under the name.
+        never leaves a half-written file under the name, and a failed one leaves nothing.
+
+        Raises:
+            IsADirectoryError: If ``path`` is a folder.
         """
         meta = {"dt": self.dt, "periodic_start": self.periodic_start, "period": self.period,
                 "root_qpos": self.root_qpos, "key": self.key}  # fmt: skip
         path = Path(path)
+        if path.is_dir():
+            raise IsADirectoryError(f"cannot save the reference to {str(path)!r}: it is a folder, name a file")
         partial = path.with_name(f".{path.name}.partial")
-        with open(partial, "wb") as file:  # given a file, NumPy does not append ".npz" to the name
-            np.savez_compressed(file, meta=json.dumps(meta), **{name: getattr(self, name) for name in _ARRAYS})
-        os.replace(partial, path)
+        try:
+            with open(partial, "wb") as file:  # given a file, NumPy does not append ".npz" to the name
+                np.savez_compressed(file, meta=json.dumps(meta), **{name: getattr(self, name) for name in _ARRAYS})
+            os.replace(partial, path)
+        finally:
+            partial.unlink(missing_ok=True)  # after a failure; after the rename there is none
 
     @classmethod
     def load(cls, path: str | Path) -> ReferenceTrajectory:
