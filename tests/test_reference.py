@@ -439,6 +439,14 @@ def test_unreachable_steps_raise(bh_model):
         generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(step_length=1.2), DT, use_cache=False)
 
 
+def test_an_unreachable_home_is_named_not_the_steps(bh_model):
+    """A home posture the IK cannot hold fails before the first step, and the error says so instead of
+    asking for shorter steps."""
+    with pytest.raises(IKError, match="the feet still stand where the home posture puts them") as raised:
+        generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(), DT, home=np.zeros(bh_model.nq))
+    assert "step_length" not in str(raised.value)
+
+
 def test_tracker_measures_joints_in_the_given_order(bh_model):
     """Joints in any order (non-consecutive qpos addresses) are measured live, in that order."""
     joints = robot.ACTUATED_JOINTS[::-1][:5] + robot.ACTUATED_JOINTS[:2]

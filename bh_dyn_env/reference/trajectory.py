@@ -253,10 +253,16 @@ def _solve(model, spec: BipedSpec, gait: GaitParameters, dt: float, key: str, ho
     for k in range(n):
         q, residual = ik.solve(q, plan.com[k], plan.feet[k], home_quat)
         if residual > IK_TOLERANCE:
+            # Before the first step the feet stand where home puts them: the gait's steps are not to blame.
+            standing = np.array_equal(plan.feet[k], home_feet)
+            remedy = (
+                "the feet still stand where the home posture puts them: change com_height, or check the home posture"
+                if standing
+                else "reduce step_length, step_width or swing_height, or change com_height"
+            )
             raise IKError(
                 f"the IK cannot reach the planned CoM and feet at t={k * dt:.3f} s "
-                f"(residual {residual:.2e}) within the joint limits; reduce step_length, step_width "
-                f"or swing_height, or change com_height"
+                f"(residual {residual:.2e}) within the joint limits; {remedy}"
             )
         qpos[k] = q
     return ReferenceTrajectory(
