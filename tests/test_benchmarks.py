@@ -225,7 +225,8 @@ def test_smoke_metrics_front_is_the_last_evaluations_front(smoke_root):
 
 
 def test_default_reference_point_is_the_objective_floors_times_the_episode_cap():
-    """(-10500, -15000, -500) for a 1000-step cap, as benchmarks/README.md gives it; (-525, -750, -25) for 50."""
+    """(-10500, -15000, -500) for a 1000-step cap, as benchmarks/README.md gives it; (-525, -750, -25) for 50;
+    only for the default reward weights."""
     load_script("exp4_sac_vs_capql")  # puts the harness on sys.path
     from harness.config import FrontConfig
     from harness.pareto import resolve_front
@@ -233,6 +234,15 @@ def test_default_reference_point_is_the_objective_floors_times_the_episode_cap()
     for cap, expected in ((1000, (-10500.0, -15000.0, -500.0)), (50, (-525.0, -750.0, -25.0))):
         spec = resolve_front(FrontConfig(max_episode_steps=cap, n_weights=3, eu_weights=3), "mo-bh-dyn-v0", 3)
         assert spec.ref_point == pytest.approx(expected)
+    # Keywords that leave the reward's scale as it is keep the default; one that rescales it needs a given point.
+    config = FrontConfig(max_episode_steps=50, n_weights=3, eu_weights=3)
+    same = {"forward_reward_weight": 10.0, "use_reference": False, "include_cinert_in_observation": False}
+    assert resolve_front(config, "mo-bh-dyn-v0", 3, same).ref_point == pytest.approx((-525.0, -750.0, -25.0))
+    for env_id in ("mo-bh-dyn-v0", "mo-humanoid-lipm-v0"):
+        with pytest.raises(ValueError, match=f"{env_id}'s default reward weights, and env_kwargs sets ctrl_cost"):
+            resolve_front(config, env_id, 3, {"ctrl_cost_weight": 1.0})
+    given = FrontConfig(max_episode_steps=50, n_weights=3, eu_weights=3, ref_point=(-1e4, -1e4, -1e4))
+    assert resolve_front(given, "mo-bh-dyn-v0", 3, {"ctrl_cost_weight": 1.0}).ref_point == (-1e4, -1e4, -1e4)
 
 
 def test_front_indicators_leave_dominated_points_out():
@@ -510,6 +520,9 @@ def test_report_without_an_arms_timing(smoke_root, tmp_path):
         (["--env-id", "mo-bh-dyn-v0"], "'mo-bh-dyn-v0' is multi-objective"),
         (["--seeds", "4294967296"], "seeds must be at most 2,147,483,647"),
         (["--ray-address", "127.0.0.1:1"], "ray_address is for --backend ray"),
+        # Accepted before: front points below the default floors add no hypervolume; a point counted twice.
+        (["--env-kwargs", '{"robustness_reward_weight": 200}'], "front.ref_point is needed: the default reference"),
+        (["--front.weights", "0.5,0.5,0", "0.5,0.5,0.0"], "front.weights: '0.5,0.5,0.0' is given twice"),
     ],
 )
 def test_bad_options_are_named(arguments, message, capsys, tmp_path):

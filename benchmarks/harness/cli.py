@@ -133,7 +133,8 @@ def experiment_from_args(
     spec = None
     if front is not None:
         front.check()
-        spec = resolve_front(front, vector_env_id, _reward_dim(vector_env_id, args.parsed_env_kwargs()))
+        env_kwargs = args.parsed_env_kwargs()
+        spec = resolve_front(front, vector_env_id, _reward_dim(vector_env_id, env_kwargs), env_kwargs)
         between = args.budget.chunk_steps * args.budget.eval_every
         check_cost(spec, front, between, any(arm.multi_objective for arm in arms))
     return Experiment(

@@ -214,6 +214,8 @@ class FrontConfig:
                 raise ValueError(f"front.weights: {text!r} has {len(vector)} values, the objectives are {reward_dim}")
             if min(vector) < 0 or not math.isclose(sum(vector), 1.0, abs_tol=1e-6):
                 raise ValueError(f"front.weights: {text!r} must be non-negative and sum to 1")
+            if vector in vectors:  # evaluated twice, it would count as two points of the front
+                raise ValueError(f"front.weights: {text!r} is given twice")
             vectors.append(vector)
         return tuple(vectors)
 

@@ -10,13 +10,15 @@ morl-baselines' CAPQL logs its ``eval/hypervolume`` of discounted returns, which
 
 from __future__ import annotations
 
+import inspect
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.registration import load_env_creator
 
 from harness.config import FrontConfig
 from harness.spec import FrontSpec
@@ -36,8 +38,17 @@ KNOWN_OBJECTIVES: dict[str, tuple[tuple[str, float], ...]] = {
 }
 
 
-def resolve_front(config: FrontConfig, env_id: str, reward_dim: int) -> FrontSpec:
-    """The evaluation settings for ``env_id``: weights, reference point and objective names."""
+# Keywords that rescale the objectives: the floors above hold for their default values only.
+REWARD_SCALES = (
+    "forward_reward_weight", "healthy_reward", "robustness_reward_weight", "com_tracking_weight",
+    "feet_tracking_weight", "joint_tracking_weight", "efficiency_reward_weight", "ctrl_cost_weight",
+)  # fmt: skip
+
+
+def resolve_front(
+    config: FrontConfig, env_id: str, reward_dim: int, env_kwargs: Mapping[str, Any] | None = None
+) -> FrontSpec:
+    """The evaluation settings for ``env_id`` made with ``env_kwargs``: weights, reference point and objective names."""
     known = KNOWN_OBJECTIVES.get(env_id)
     counts = {"front.eu_weights": config.eu_weights}
     if not config.weights:  # explicit weights replace the spaced ones
@@ -53,12 +64,29 @@ def resolve_front(config: FrontConfig, env_id: str, reward_dim: int) -> FrontSpe
             )
         ref_point = tuple(config.ref_point)
     elif known is not None:
+        rescaled = _rescaling(env_id, env_kwargs or {})
+        if rescaled:  # the floors would not bound the returns: front points below them add no hypervolume
+            raise ValueError(
+                f"front.ref_point is needed: the default reference point holds for {env_id}'s default reward "
+                f"weights, and env_kwargs sets {', '.join(rescaled)}"
+            )
         ref_point = tuple(floor * config.max_episode_steps for _, floor in known)
     else:
         raise ValueError(f"front.ref_point is needed: no default reference point is known for {env_id}")
     names = tuple(name for name, _ in known) if known else tuple(f"objective {i}" for i in range(reward_dim))
     eu_weights = _spaced(reward_dim, config.eu_weights)
     return FrontSpec(weights, config.episodes, config.max_episode_steps, eu_weights, ref_point, names)
+
+
+def _rescaling(env_id: str, env_kwargs: Mapping[str, Any]) -> list[str]:
+    """The keywords of REWARD_SCALES that ``env_kwargs`` sets to other values than ``env_id``'s defaults."""
+    spec = gym.spec(env_id)
+    defaults = {}
+    for cls in inspect.getmro(load_env_creator(spec.entry_point)):  # the MO classes take their bases' keywords
+        parameters = inspect.signature(cls.__init__).parameters.values() if "__init__" in vars(cls) else ()
+        defaults = {p.name: p.default for p in parameters if p.default is not p.empty} | defaults
+    defaults |= spec.kwargs
+    return [key for key in REWARD_SCALES if key in env_kwargs and env_kwargs[key] != defaults.get(key)]
 
 
 def _spaced(dim: int, n: int) -> tuple[tuple[float, ...], ...]:
