@@ -161,6 +161,9 @@ def test_phase_starts_each_period_at_zero(reference):
     k0, period = reference.periodic_start, reference.period
     np.testing.assert_allclose(reference.phase([k0, k0 + period // 2, k0 + period, k0 + 3 * period]), [0, np.pi, 0, 0])
     assert 0 <= reference.phase(k0 - 1) < 2 * np.pi
+    for bad in ("a", np.nan, 2.5, True, [1.0, 2.0]):  # NaN and floats gave a phase of no sample
+        with pytest.raises(ValueError, match="k must be integer sample indices"):
+            reference.phase(bad)
 
 
 def test_reference_arrays_are_read_only(bh_model, reference):
@@ -231,12 +234,15 @@ def test_bad_gait_parameters_raise(changes, message):
         ({"dt": DT, "home": ["standing"]}, "home"),
         ({"use_cache": "no"}, "use_cache"),
         ({"gait": {"stride": 0.3}}, "gait has no parameter stride"),
+        ({"model": "scene.xml"}, "model must be a mujoco.MjModel, got str"),  # pybind's TypeError before
     ],
 )
 def test_bad_reference_arguments_raise(bh_model, arguments, message):
-    """A non-numeric sampling period or home posture, a non-bool cache flag or an unknown gait field is named."""
+    """A non-numeric sampling period or home posture, a non-bool cache flag, an unknown gait field or a model that
+    is none is named."""
+    arguments = {"model": bh_model, "spec": robot.BIPED_SPEC, "gait": GaitParameters(), "use_cache": False, **arguments}
     with pytest.raises(ValueError, match=message):
-        generate_reference(bh_model, robot.BIPED_SPEC, **{"gait": GaitParameters(), "use_cache": False, **arguments})
+        generate_reference(**arguments)
 
 
 def test_gait_dict_changes_the_default_gait(bh_model):

@@ -101,8 +101,15 @@ class ReferenceTrajectory:
         )
 
     def phase(self, k: np.ndarray | int) -> np.ndarray:
-        """Gait phase in [0, 2 pi) of sample(s) ``k``, zero at the start of each period."""
-        return 2 * np.pi * (((np.asarray(k) - self.periodic_start) % self.period) / self.period)
+        """Gait phase in [0, 2 pi) of sample(s) ``k``, zero at the start of each period.
+
+        Raises:
+            ValueError: If ``k`` is not integer sample indices (a float step or NaN has no sample).
+        """
+        index = np.asarray(k)
+        if index.dtype.kind not in "iu":
+            raise ValueError(f"k must be integer sample indices, got {k!r}")
+        return 2 * np.pi * (((index - self.periodic_start) % self.period) / self.period)
 
     def save(self, path: str | Path) -> None:
         """Write the trajectory to ``path``, as it is named (an ``.npz`` archive; no suffix is added).
@@ -200,6 +207,8 @@ def generate_reference(
         ValueError: For bad gait parameters, names or home posture, or an :class:`IKError`
             when the IK cannot reach the planned targets within the joint limits.
     """
+    if not isinstance(model, mujoco.MjModel):  # pybind's TypeError would name neither the argument nor the type
+        raise ValueError(f"model must be a mujoco.MjModel, got {type(model).__name__}")
     if not isinstance(spec, BipedSpec):
         raise ValueError(f"spec must be a BipedSpec, got {type(spec).__name__}")
     gait = as_gait(gait, GaitParameters())
