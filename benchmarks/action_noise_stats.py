@@ -45,10 +45,10 @@ class Args:
             raise ValueError(f"seed must be non-negative, got {self.seed}")
         if not self.env_ids:
             raise ValueError("env_ids must name one or more environments")
-        for env_id in self.env_ids:  # all of them before the first is measured
+        for env_id in self.env_ids:  # all of them before the first is measured; gym.make imports a "module:id"
             try:
-                gym.spec(env_id.split(":")[-1])
-            except gym.error.Error as error:
+                gym.make(env_id, disable_env_checker=True).close()
+            except (gym.error.Error, ImportError) as error:
                 raise ValueError(f"env_ids: {env_id!r} is not a registered environment ({error})") from error
 
 

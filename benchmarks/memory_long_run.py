@@ -36,10 +36,12 @@ class Args:
     """Also write the readings to this JSON file."""
 
     def __post_init__(self) -> None:
-        try:
-            action_space = gym.spec(self.env_id.split(":")[-1]).make(disable_env_checker=True).action_space
-        except gym.error.Error as error:
+        try:  # gym.make, which imports the module of a "module:id"
+            probe = gym.make(self.env_id, disable_env_checker=True)
+        except (gym.error.Error, ImportError) as error:
             raise ValueError(f"env_id: {self.env_id!r} is not a registered environment ({error})") from error
+        action_space = probe.action_space
+        probe.close()
         if not isinstance(action_space, gym.spaces.Box):
             raise ValueError(f"env_id: {self.env_id!r} has a {type(action_space).__name__} action space, not a Box")
         # Growth compares two readings or more, each after at least one step past the warm-up.

@@ -48,7 +48,7 @@ def checked_action(action: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
     """``action`` as an array of finite real numbers of ``shape``, or a ValueError saying what is wrong with it."""
     if type(action) is not np.ndarray:
         action = np.asarray(action)
-    if action.dtype.kind not in "fiu":  # strings, bools, objects and complex numbers are not actions
+    if action.dtype.kind not in "fiub":  # strings, objects and complex numbers are not actions
         raise ValueError(f"action must hold real numbers, got dtype {action.dtype}")
     if action.shape != shape:
         raise ValueError(f"action must have shape {shape}, got {action.shape}")

@@ -425,12 +425,15 @@ def evaluate(
 def _condition_env(env_id: str, condition: Condition, env_kwargs: Mapping[str, Any], max_steps: int) -> gym.Env:
     """The env of one condition, wrapped, or a ValueError naming the condition that cannot be run on ``env_id``."""
     kwargs = {**env_kwargs, **condition.env_kwargs}
+    env = None
     try:
         env = gym.make(env_id, max_episode_steps=max_steps, disable_env_checker=True, **kwargs)
         require_measurable(env, env_id)
         if condition.wrap is not None:
             env = condition.wrap(env)
     except (gym.error.Error, TypeError, ValueError) as error:
+        if env is not None:
+            env.close()
         raise ValueError(f"condition {condition.name!r} cannot run on {env_id!r} with {kwargs}: {error}") from error
     return env
 
@@ -454,7 +457,10 @@ def check_policy(policy: Any, env: gym.Env, env_id: str) -> None:
 def _checked_weights(weights: Any, dim: int | None) -> np.ndarray:
     """Preference weights as a float32 vector of ``dim`` (if known) non-negative finite entries, not all zero."""
     count = "one or more" if dim is None else str(dim)
-    given = np.asarray(weights) if isinstance(weights, Sequence | np.ndarray) and not isinstance(weights, str) else None
+    try:  # any array-like (a list, a NumPy array, a tensor), not a string or mapping NumPy would wrap
+        given = None if isinstance(weights, str | bytes | Mapping) else np.asarray(weights)
+    except (TypeError, ValueError):
+        given = None
     w = given.astype(np.float64) if given is not None and given.dtype.kind in "fiu" else None
     shape_ok = w is not None and w.ndim == 1 and w.size >= 1 and (dim is None or w.size == dim)
     if not (shape_ok and np.isfinite(w).all() and (w >= 0).all() and w.any()):
@@ -591,7 +597,8 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     parser.add_argument("--policy", default="zero", help="zero, random, hold, or the path of a saved SB3 model")
-    parser.add_argument("--algo", help="SB3 algorithm of a saved model (sac, td3, ...); sac if not given")
+    parser.add_argument("--algo", help="SB3 algorithm of a saved model (sac, td3, ...); sac if not given",
+                        default=argparse.SUPPRESS)  # fmt: skip
     parser.add_argument("--env", default="bh-dyn-v0", help="environment id")
     parser.add_argument(
         "--env-kwargs",
@@ -618,12 +625,12 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
         if value < 1:
             parser.error(f"{option} must be a positive integer, got {value}")
     if args.policy in BASELINES:
-        if args.algo is not None:
+        if hasattr(args, "algo"):
             parser.error(f"--algo {args.algo!r} was given, but the baseline {args.policy!r} is no saved model")
         policy = BASELINES[args.policy]
     elif Path(args.policy).is_file():
         try:
-            policy = _load_sb3(args.policy, args.algo or "sac")
+            policy = _load_sb3(args.policy, getattr(args, "algo", "sac"))
         except ValueError as error:
             parser.error(str(error))
     else:

@@ -102,6 +102,7 @@ class Push(_SeededWrapper):
         self._speed = speed
         self._every = max(1, round(interval / base.dt))
         self._steps = 0
+        self._angle: float | None = None
 
     @property
     def interval_steps(self) -> int:
@@ -111,16 +112,27 @@ class Push(_SeededWrapper):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         self._reseed(seed)
         self._steps = 0
+        self._angle = None
         return self.env.reset(seed=seed, options=options)
 
     def step(self, action):
-        if self._steps and self._steps % self._every == 0:
-            angle = self._rng.uniform(0, 2 * math.pi)
-            qvel = self.env.unwrapped.data.qvel
-            qvel[self._dof] += self._speed * math.cos(angle)
-            qvel[self._dof + 1] += self._speed * math.sin(angle)
+        if not (self._steps and self._steps % self._every == 0):
+            self._steps += 1
+            return self.env.step(action)
+        if self._angle is None:  # drawn once per kick, also when a step that should land it fails
+            self._angle = self._rng.uniform(0, 2 * math.pi)
+        qvel = self.env.unwrapped.data.qvel
+        horizontal = slice(self._dof, self._dof + 2)
+        before = qvel[horizontal].copy()
+        qvel[horizontal] += (self._speed * math.cos(self._angle), self._speed * math.sin(self._angle))
+        try:
+            result = self.env.step(action)
+        except Exception:
+            qvel[horizontal] = before  # a step refused (a NaN action): no kick, and the next step lands it
+            raise
         self._steps += 1
-        return self.env.step(action)
+        self._angle = None
+        return result
 
 
 def _default_root_body(base: gym.Env) -> str:

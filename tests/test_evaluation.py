@@ -127,6 +127,26 @@ def test_push_kicks_root_velocity_by_speed():
     assert np.linalg.norm(first_kick(pushed, twin)[:2]) == pytest.approx(0.7)
 
 
+def test_a_refused_step_lands_no_kick():
+    """A step the env refuses (a NaN action) neither kicks nor counts: the next step lands the same kick, so the
+    run goes on as if the bad call never happened. The kick stayed in the state, and every later one came late."""
+    nan = np.full(14, np.nan, dtype=np.float32)
+    zero = np.zeros(14, dtype=np.float32)
+    runs = []
+    for refuse_one in (False, True):
+        env = Push(gym.make("bh-dyn-v0"), speed=1.0, interval=0.03)  # a kick every 3 steps
+        env.reset(seed=0)
+        for k in range(10):
+            if refuse_one and k == 3:  # the step that should land the first kick
+                qvel = env.unwrapped.data.qvel.copy()
+                with pytest.raises(ValueError, match="action must be finite"):
+                    env.step(nan)
+                np.testing.assert_array_equal(env.unwrapped.data.qvel, qvel)
+            env.step(zero)
+        runs.append(env.unwrapped.data.qvel.copy())
+    np.testing.assert_array_equal(*runs)
+
+
 def test_friction_and_mass_scale_model_fields():
     """Fixed scales multiply the nominal fields; ranges sample within them and restore each reset."""
     env = FrictionScale(gym.make("bh-dyn-v0"), scale=0.5)
@@ -589,6 +609,10 @@ def test_evaluate_refuses_weights_the_agent_cannot_use(weights):
     assert len(agent.weights) == 3 and all(w.tolist() == pytest.approx([0.2, 0.3, 0.5]) for w in agent.weights)
     with pytest.raises(ValueError, match="env_kwargs must be a mapping"):
         evaluate(agent, env_id="mo-bh-dyn-v0", weights=(1, 0, 0), env_kwargs=[("use_reference", False)])
+    torch = pytest.importorskip("torch")  # any array-like is taken, as NumPy takes it
+    evaluate(agent, env_id="mo-bh-dyn-v0", weights=torch.tensor([0.0, 1.0, 0.0]), conditions=default_conditions()[:1],
+             seeds=(0,), max_steps=1)  # fmt: skip
+    assert agent.weights[-1].tolist() == [0.0, 1.0, 0.0]
 
 
 def test_evaluate_takes_a_condition_keyword_of_the_same_value():

@@ -161,6 +161,7 @@ def test_phase_starts_each_period_at_zero(reference):
     k0, period = reference.periodic_start, reference.period
     np.testing.assert_allclose(reference.phase([k0, k0 + period // 2, k0 + period, k0 + 3 * period]), [0, np.pi, 0, 0])
     assert 0 <= reference.phase(k0 - 1) < 2 * np.pi
+    assert reference.phase([]).size == 0
     for bad in ("a", np.nan, 2.5, True, [1.0, 2.0]):  # NaN and floats gave a phase of no sample
         with pytest.raises(ValueError, match="k must be integer sample indices"):
             reference.phase(bad)
@@ -445,12 +446,14 @@ def test_unreachable_steps_raise(bh_model):
         generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(step_length=1.2), DT, use_cache=False)
 
 
-def test_an_unreachable_home_is_named_not_the_steps(bh_model):
-    """A home posture the IK cannot hold fails before the first step, and the error says so instead of
-    asking for shorter steps."""
-    with pytest.raises(IKError, match="the feet still stand where the home posture puts them") as raised:
+def test_a_failure_before_the_first_step_names_the_home_posture_too(bh_model):
+    """A home posture the IK cannot hold fails before the first step, and the error names it beside the gait's
+    parameters (it asked for shorter steps only); a failure in the walk does not."""
+    with pytest.raises(IKError, match="or check the home posture: the feet still stand where it puts them"):
         generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(), DT, home=np.zeros(bh_model.nq))
-    assert "step_length" not in str(raised.value)
+    with pytest.raises(IKError) as raised:
+        generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(step_length=1.2), DT, use_cache=False)
+    assert "home posture" not in str(raised.value)
 
 
 def test_tracker_measures_joints_in_the_given_order(bh_model):

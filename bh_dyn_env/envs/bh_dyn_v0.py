@@ -65,9 +65,8 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     ## Action Space
     The action space is a `Box(-1, 1, (14,), float32)`. An action is a normalised torque: the
     actuator's gear is its peak torque from Table II, so action $\pm 1$ gives the peak.
-    Actions outside $[-1, 1]$ are clipped, as MuJoCo's `ctrlrange` does. An action of another
-    shape, not of real numbers (booleans are not), or with a NaN or infinite entry raises a
-    `ValueError` that says which.
+    Actions outside $[-1, 1]$ are clipped, as MuJoCo's `ctrlrange` does. An action of another shape,
+    not of real numbers, or with a NaN or infinite entry raises a `ValueError` that says which.
 
     | Num | Action                          | Control Min | Control Max | Torque range (N m) | Name (in corresponding XML file) | Joint | Type (Unit)  |
     | --- | ------------------------------- | ----------- | ----------- | ------------------ | -------------------------------- | ----- | ------------ |
@@ -551,24 +550,26 @@ def _check_render_arguments(kwargs: dict, camera_config: object, render_modes: l
 
 def _check_camera_config(config: object) -> None:
     """Apply ``config`` to a scratch MjvCamera, as the renderer does at the first frame, naming what it refuses."""
+    if config is None:  # MujocoEnv's own default: MuJoCo's free camera
+        return
     if not isinstance(config, dict):
         raise ValueError(f"default_camera_config must be a dict of MjvCamera settings, got {config!r}")
     camera = mujoco.MjvCamera()
     for key, value in config.items():
         if not (isinstance(key, str) and hasattr(camera, key)):
             raise ValueError(f"default_camera_config: MjvCamera has no setting {key!r}, got {config!r}")
-        values = np.asarray(value)
-        if values.dtype.kind not in "fiu" or not np.isfinite(values).all():
-            raise ValueError(f"default_camera_config[{key!r}] must be finite numbers, got {config!r}")
         try:
             if isinstance(value, np.ndarray):
                 getattr(camera, key)[:] = value
             else:
                 setattr(camera, key, value)
+            finite = np.isfinite(np.asarray(getattr(camera, key), dtype=float)).all()
         except (TypeError, ValueError) as error:
             raise ValueError(
                 f"default_camera_config[{key!r}] is not a valid MjvCamera setting, got {config!r}"
             ) from error
+        if not finite:
+            raise ValueError(f"default_camera_config[{key!r}] must be finite, got {config!r}")
 
 
 def _check_cameras(model: mujoco.MjModel, kwargs: dict) -> None:

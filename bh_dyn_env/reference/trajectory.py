@@ -107,7 +107,7 @@ class ReferenceTrajectory:
             ValueError: If ``k`` is not integer sample indices (a float step or NaN has no sample).
         """
         index = np.asarray(k)
-        if index.dtype.kind not in "iu":
+        if index.size and index.dtype.kind not in "iu":  # [] is a float array of no samples
             raise ValueError(f"k must be integer sample indices, got {k!r}")
         return 2 * np.pi * (((index - self.periodic_start) % self.period) / self.period)
 
@@ -262,16 +262,13 @@ def _solve(model, spec: BipedSpec, gait: GaitParameters, dt: float, key: str, ho
     for k in range(n):
         q, residual = ik.solve(q, plan.com[k], plan.feet[k], home_quat)
         if residual > IK_TOLERANCE:
-            # Before the first step the feet stand where home puts them: the gait's steps are not to blame.
+            # Before the first step the feet stand where home puts them: the home may be to blame too.
             standing = np.array_equal(plan.feet[k], home_feet)
-            remedy = (
-                "the feet still stand where the home posture puts them: change com_height, or check the home posture"
-                if standing
-                else "reduce step_length, step_width or swing_height, or change com_height"
-            )
+            home = "; or check the home posture: the feet still stand where it puts them" if standing else ""
             raise IKError(
                 f"the IK cannot reach the planned CoM and feet at t={k * dt:.3f} s "
-                f"(residual {residual:.2e}) within the joint limits; {remedy}"
+                f"(residual {residual:.2e}) within the joint limits; reduce step_length, step_width "
+                f"or swing_height, or change com_height{home}"
             )
         qpos[k] = q
     return ReferenceTrajectory(
