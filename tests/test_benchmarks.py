@@ -330,17 +330,22 @@ def test_smoke_tensorboard_has_the_panels(smoke_root):
 
 
 def test_runs_are_identical_on_one_or_two_workers(smoke_root, tmp_path):
-    """A run alone on one worker writes the same logs as beside others on two."""
+    """Runs one after the other on one worker write the same logs as beside others on two, each in a process of
+    its own (in a reused process only the first run paid the first-use costs counted in its wall time)."""
     _, folder = smoke("exp2_sac_reference", smoke_root)
     result = run_script(
         "exp2_sac_reference", "--preset", "smoke", "--output-dir", str(tmp_path), "--workers", "1",
-        "--arms", "without_reference", "--seeds", "1",
+        "--arms", "without_reference", "--seeds", "0", "1",
     )  # fmt: skip
     assert result.returncode == 0, result.stderr[-3000:]
-    alone = run_dirs(next(tmp_path.iterdir()), "without_reference")[0]
-    together = next(d for d in run_dirs(folder, "without_reference") if "__1__" in d.name)
-    for filename in ("episodes.csv", "losses.csv"):
-        assert (alone / filename).read_bytes() == (together / filename).read_bytes()
+    alone = run_dirs(next(tmp_path.iterdir()), "without_reference")
+    together = run_dirs(folder, "without_reference")
+    assert [d.name.split("__")[2] for d in alone] == [d.name.split("__")[2] for d in together] == ["0", "1"]
+    for one, two in zip(alone, together, strict=True):
+        for filename in ("episodes.csv", "losses.csv"):
+            assert (one / filename).read_bytes() == (two / filename).read_bytes()
+    first, second = (json.loads((run / "status.json").read_text())["pid"] for run in alone)
+    assert first != second
 
 
 def test_ray_backend_writes_the_same_logs(smoke_root, tmp_path):
@@ -349,13 +354,15 @@ def test_ray_backend_writes_the_same_logs(smoke_root, tmp_path):
     _, folder = smoke("exp2_sac_reference", smoke_root)
     result = run_script(
         "exp2_sac_reference", "--preset", "smoke", "--output-dir", str(tmp_path), "--backend", "ray",
-        "--workers", "1", "--arms", "with_reference", "--seeds", "0",
+        "--workers", "1", "--arms", "with_reference", "--seeds", "0", "1",
     )  # fmt: skip
     assert result.returncode == 0, result.stderr[-3000:]
-    on_ray = run_dirs(next(tmp_path.iterdir()), "with_reference")[0]
-    local = next(d for d in run_dirs(folder, "with_reference") if "__0__" in d.name)
-    for filename in ("episodes.csv", "losses.csv"):
-        assert (on_ray / filename).read_bytes() == (local / filename).read_bytes()
+    on_ray = run_dirs(next(tmp_path.iterdir()), "with_reference")
+    for ray_run, local in zip(on_ray, run_dirs(folder, "with_reference"), strict=True):
+        for filename in ("episodes.csv", "losses.csv"):
+            assert (ray_run / filename).read_bytes() == (local / filename).read_bytes()
+    first, second = (json.loads((run / "status.json").read_text())["pid"] for run in on_ray)
+    assert first != second  # a fresh Ray worker for each run, as a local process
 
 
 def test_robustness_evaluation_keeps_its_own_limit_and_termination():

@@ -99,11 +99,15 @@ def _failure(experiment: Experiment, job: Job, error: BaseException) -> dict[str
 
 
 class _LocalRunner:
-    """A pool of spawned worker processes (spawn: no state is shared with the parent but its environment)."""
+    """A pool of spawned worker processes (spawn: no state is shared with the parent but its environment), a
+    fresh one for each run: a run's wall time then includes its own first-use costs (W&B's start, torch's
+    compiler imports; seconds), as every other run's does, not only the first run of each process."""
 
     def __init__(self, workers: int) -> None:
         context = multiprocessing.get_context("spawn")
-        self._pool = concurrent.futures.ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker)
+        self._pool = concurrent.futures.ProcessPoolExecutor(
+            workers, mp_context=context, initializer=_init_worker, max_tasks_per_child=1
+        )
         self._experiment: Experiment | None = None
         self._jobs: list[Job] = []
 
@@ -156,7 +160,7 @@ class _RayRunner:
             include_dashboard=False,
             log_to_driver=True,
         )
-        self._task = ray.remote(num_cpus=experiment.torch_threads)(_ray_job)
+        self._task = ray.remote(num_cpus=experiment.torch_threads, max_calls=1)(_ray_job)  # a fresh worker per run
         self._experiment = experiment
         self._jobs: list[Job] = []
 

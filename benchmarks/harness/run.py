@@ -76,7 +76,8 @@ def run_job(experiment: Experiment, arm_name: str, seed: int) -> dict[str, Any]:
         outcome = session.run()
     except Exception:
         steps = session.steps if session else status.get("steps", 0)
-        write_json(run_dir / "status.json", {"status": "failed", "steps": steps, "error": traceback.format_exc()})
+        failed = {"status": "failed", "steps": steps, "pid": os.getpid(), "error": traceback.format_exc()}
+        write_json(run_dir / "status.json", failed)
         raise
     finally:
         if session is not None:
@@ -134,7 +135,7 @@ class _Session:
         self._final_seconds: float | None = None
         self._started = time.perf_counter()
         torch.set_num_threads(experiment.torch_threads)
-        write_json(self._dir / "status.json", {"status": "running", "steps": self._state["steps"]})
+        self._write_status("running")
 
         front = experiment.front
         names = front.objective_names if experiment.evaluates_front(arm) else ()
@@ -258,7 +259,8 @@ class _Session:
         self._write_timing()
 
     def _write_status(self, status: str) -> None:
-        write_json(self._dir / "status.json", {"status": status, "steps": self._state["steps"]})
+        """The run's state and steps, and the worker process that ran it (to find a stuck run's process)."""
+        write_json(self._dir / "status.json", {"status": status, "steps": self._state["steps"], "pid": os.getpid()})
 
     def _write_timing(self) -> None:
         train, evaluation = self._state["train_seconds"], self._state["eval_seconds"]
