@@ -107,7 +107,8 @@ def test_smoke_preset_runs_and_reports(name, smoke_root):
     runs = sorted((folder / "runs").iterdir())
     assert len(runs) == len(SCRIPTS[name]["arms"]) * len(SMOKE_SEEDS)
     for run in runs:
-        assert json.loads((run / "status.json").read_text()) == {"status": "finished", "steps": SMOKE_STEPS}
+        status = json.loads((run / "status.json").read_text())
+        assert status == {"status": "finished", "steps": SMOKE_STEPS, "pid": status["pid"]} and status["pid"] > 0
         assert len(list((run / "wandb").glob("offline-run-*/*.wandb"))) == 1
         assert list((run / "tb").glob("events.out.tfevents.*"))
 

@@ -129,7 +129,8 @@ def test_interrupted_and_killed_runs_resume_without_lost_or_duplicated_steps(tmp
     assert process.returncode == 0, output[-3000:]
     for arm in ARMS:
         directory = run_dir(experiment, arm)
-        assert json.loads((directory / "status.json").read_text()) == {"status": "finished", "steps": TOTAL}
+        status = json.loads((directory / "status.json").read_text())
+        assert (status["status"], status["steps"]) == ("finished", TOTAL)
         episodes = rows(directory / "episodes.csv")
         previous = 0
         for episode in episodes:
