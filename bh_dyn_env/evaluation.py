@@ -7,6 +7,7 @@ times distance) and reference tracking error, as JSON, a plot and a table::
 
     python -m bh_dyn_env.evaluation --policy zero --seeds 5 --out runs/robustness
     python -m bh_dyn_env.evaluation --policy path/to/sac_model.zip --algo sac --out runs/robustness
+    python -m bh_dyn_env.evaluation --policy capql.tar --algo capql --weights 0.4 0.3 0.3 --env mo-bh-dyn-v0
 
 or from Python::
 
@@ -22,6 +23,7 @@ import argparse
 import contextlib
 import json
 import math
+import pickle
 import statistics
 import tempfile
 import warnings
@@ -551,9 +553,42 @@ def _load_sb3(path: str, algo: str) -> Any:
     # SB3's, for another file or algorithm; a zip without SB3's data (a CAPQL checkpoint) fails an assert
     except (AssertionError, AttributeError, KeyError, TypeError, ValueError) as error:
         raise ValueError(
-            f"{path} is not a {algorithm.__name__} model (is --algo right?): {error}. This command loads "
-            "Stable-Baselines3 models; a CAPQL agent is evaluated from Python with evaluate(agent, weights=...)"
+            f"{path} is not a {algorithm.__name__} model (is --algo right?): {error}. A CAPQL checkpoint "
+            "takes --algo capql --weights ..."
         ) from error
+
+
+def _load_capql(path: str, env: gym.Env, env_id: str) -> Any:
+    """A morl-baselines CAPQL agent for ``env`` with the policy of the checkpoint ``CAPQL.save`` wrote at ``path``.
+
+    The checkpoint holds no hyperparameters, so the hidden layers' widths are read from the policy's
+    weights. Only the policy is loaded: it is all that ``eval(obs, w)`` runs.
+    """
+    try:
+        import torch
+        from morl_baselines.multi_policy.capql.capql import CAPQL
+    except ImportError as error:
+        raise ImportError("loading CAPQL checkpoints needs the train extra: pip install 'bh-dyn-env[train]'") from error
+    if not hasattr(env.unwrapped, "reward_space"):
+        raise ValueError(f"--algo capql needs a multi-objective environment (an mo- id), got {env_id!r}")
+    try:  # CAPQL pickles its replay memory beside the networks: only a full unpickling reads it (as SB3's load)
+        state = torch.load(path, map_location="cpu", weights_only=False)["policy_state_dict"]
+        widths = [w.shape[0] for name, w in state.items() if name.startswith("latent_pi.") and w.ndim == 2]
+    except (EOFError, pickle.UnpicklingError, RuntimeError, AttributeError, KeyError, TypeError) as error:
+        widths, problem = [], repr(error)
+    else:
+        problem = "its policy has no hidden layers (latent_pi)"
+    if not widths:
+        raise ValueError(f"{path} is not a CAPQL checkpoint (the .tar of morl-baselines' CAPQL.save): {problem}")
+    agent = CAPQL(env, net_arch=widths, buffer_size=1, log=False, device="cpu")
+    try:
+        agent.policy.load_state_dict(state)
+    except RuntimeError as error:  # the layers' shapes follow the spaces of the env it was trained on
+        raise ValueError(
+            f"{path} holds a CAPQL policy for other spaces than {env_id!r}'s: was it trained on another "
+            f"environment, or with other env_kwargs? {error}"
+        ) from error
+    return agent
 
 
 def _json_object(text: str) -> dict[str, Any]:
@@ -596,9 +631,14 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
         description=__doc__.splitlines()[0],
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    parser.add_argument("--policy", default="zero", help="zero, random, hold, or the path of a saved SB3 model")
-    parser.add_argument("--algo", help="SB3 algorithm of a saved model (sac, td3, ...); sac if not given",
-                        default=argparse.SUPPRESS)  # fmt: skip
+    parser.add_argument(
+        "--policy", default="zero", help="zero, random, hold, or the path of a saved SB3 model or CAPQL checkpoint"
+    )
+    parser.add_argument("--algo", help="algorithm of a saved policy: an SB3 one (sac, td3, ...) or capql; sac if not "
+                        "given", default=argparse.SUPPRESS)  # fmt: skip
+    parser.add_argument(
+        "--weights", type=float, nargs="+", help="preference weights of a CAPQL policy, one per objective"
+    )
     parser.add_argument("--env", default="bh-dyn-v0", help="environment id")
     parser.add_argument(
         "--env-kwargs",
@@ -624,23 +664,31 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
     for option, value in (("--seeds", args.seeds), ("--max-steps", args.max_steps)):
         if value < 1:
             parser.error(f"{option} must be a positive integer, got {value}")
+    algo = getattr(args, "algo", "sac").lower()
     if args.policy in BASELINES:
         if hasattr(args, "algo"):
             parser.error(f"--algo {args.algo!r} was given, but the baseline {args.policy!r} is no saved model")
         policy = BASELINES[args.policy]
-    elif Path(args.policy).is_file():
+    elif not Path(args.policy).is_file():
+        parser.error(f"--policy {args.policy!r} is neither a baseline ({', '.join(BASELINES)}) nor a file")
+    elif algo != "capql":
         try:
-            policy = _load_sb3(args.policy, getattr(args, "algo", "sac"))
+            policy = _load_sb3(args.policy, algo)
         except ValueError as error:
             parser.error(str(error))
-    else:
-        parser.error(f"--policy {args.policy!r} is neither a baseline ({', '.join(BASELINES)}) nor a file")
+    if algo == "capql" and args.weights is None:
+        parser.error("--algo capql needs --weights, one per objective of --env")
+    if algo != "capql" and args.weights is not None:  # an SB3 model or a baseline would ignore them
+        parser.error("--weights were given, but only a CAPQL checkpoint (--algo capql) takes them")
     try:  # an unknown id or keyword, named here rather than in a traceback from gym.make
         probe = gym.make(args.env, **args.env_kwargs)
     except (gym.error.Error, TypeError, ValueError) as error:
         parser.error(f"cannot make --env {args.env!r} with --env-kwargs {json.dumps(args.env_kwargs)}: {error}")
     try:  # an env of another package, or a model trained on another observation: named before --out is made
         require_measurable(probe, args.env)
+        if algo == "capql":  # built for the env's spaces; the agent keeps the probe only for them
+            policy = _load_capql(args.policy, probe, args.env)
+            _checked_weights(args.weights, probe.unwrapped.reward_dim)
         check_policy(policy, probe, args.env)
     except ValueError as error:
         parser.error(str(error))
@@ -658,7 +706,9 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
         parser.error(str(error))
     json_path, plot_path = _writable_outputs(parser, args.out, args.overwrite)  # before the episodes, not after
     try:
-        report = evaluate(policy, args.env, conditions, range(args.seeds), args.max_steps, env_kwargs=args.env_kwargs)
+        report = evaluate(
+            policy, args.env, conditions, range(args.seeds), args.max_steps, args.weights, env_kwargs=args.env_kwargs
+        )
     except ValueError as error:  # anything else evaluate refuses
         parser.error(str(error))
     written = [report.save_json(json_path)]

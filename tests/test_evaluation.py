@@ -691,7 +691,84 @@ def test_evaluation_command_names_a_zip_that_is_no_sb3_model(tmp_path, capsys):
         evaluation_main(["--policy", str(checkpoint), "--seeds", "1", "--max-steps", "5", "--out", str(tmp_path / "o")])
     error = " ".join(capsys.readouterr().err.split())
     assert stopped.value.code == 2 and f"{checkpoint} is not a SAC model" in error
-    assert "evaluate(agent, weights=...)" in error
+    assert "A CAPQL checkpoint takes --algo capql --weights" in error
+
+
+def save_capql(directory: Path, **env_kwargs) -> tuple[object, Path]:
+    """An untrained morl-baselines CAPQL agent of small, unequal layers, saved as the benchmarks save it."""
+    import mo_gymnasium as mo_gym
+    from morl_baselines.multi_policy.capql.capql import CAPQL
+
+    agent = CAPQL(mo_gym.make("mo-bh-dyn-v0", **env_kwargs), net_arch=[24, 16], log=False, seed=0, device="cpu")
+    agent.save(save_dir=str(directory), filename="capql", save_replay_buffer=True)
+    return agent, directory / "capql.tar"
+
+
+def test_evaluation_command_evaluates_a_capql_checkpoint(tmp_path):
+    """A CAPQL checkpoint with --algo capql and --weights gives the report that evaluate() gives for the agent
+    that saved it with those weights (its layer widths read from the checkpoint); other weights give another."""
+    agent, checkpoint = save_capql(tmp_path / "run")
+    common = ["--env", "mo-bh-dyn-v0", "--seeds", "2", "--max-steps", "30", "--conditions", "nominal", "mass_1.2"]
+    report = evaluation_main(["--policy", str(checkpoint), "--algo", "capql", "--weights", "0.2", "0.3", "0.5",
+                              *common, "--out", str(tmp_path / "out")])  # fmt: skip
+    conditions = [c for c in default_conditions("mo-bh-dyn-v0") if c.name in ("nominal", "mass_1.2")]
+    direct = evaluate(agent, "mo-bh-dyn-v0", conditions, (0, 1), 30, weights=(0.2, 0.3, 0.5))
+    assert report.to_dict() == direct.to_dict() and report.to_dict()["policy"] == "CAPQL"
+    other = evaluate(agent, "mo-bh-dyn-v0", conditions, (0, 1), 30, weights=(1.0, 0.0, 0.0))
+    assert other.to_dict()["conditions"] != report.to_dict()["conditions"]
+    assert json.loads((tmp_path / "out" / "robustness.json").read_text()) == json.loads(json.dumps(report.to_dict()))
+
+
+@pytest.mark.parametrize(
+    "arguments, message",
+    [
+        (["--algo", "capql", "--env", "mo-bh-dyn-v0"], "--algo capql needs --weights, one per objective"),
+        (["--policy", "zero", "--weights", "1", "0", "0"], "only a CAPQL checkpoint (--algo capql) takes them"),
+        (["--algo", "capql", "--weights", "1"], "--algo capql needs a multi-objective environment (an mo- id)"),
+        (["--algo", "capql", "--weights", "1", "0", "--env", "mo-bh-dyn-v0"], "weights must be 3 finite"),
+        (["--algo", "capql", "--weights", "0", "0", "0", "--env", "mo-bh-dyn-v0"], "weights must be 3 finite"),
+        (
+            [
+                "--algo",
+                "capql",
+                "--weights",
+                "1",
+                "0",
+                "0",
+                "--env",
+                "mo-bh-dyn-v0",
+                "--env-kwargs",
+                '{"include_cinert_in_observation": false}',
+            ],
+            "holds a CAPQL policy for other spaces",
+        ),
+    ],
+)
+def test_evaluation_command_names_bad_capql_options(arguments, message, tmp_path, capsys):
+    """Missing or stray weights, a scalar env, weights of another count, and a checkpoint of another observation
+    end with status 2 and a message, before --out is made."""
+    _, checkpoint = save_capql(tmp_path / "run")
+    arguments = ["--policy", str(checkpoint), *arguments] if "--policy" not in arguments else arguments
+    with pytest.raises(SystemExit) as stopped:
+        evaluation_main([*arguments, "--seeds", "1", "--max-steps", "5", "--out", str(tmp_path / "out")])
+    assert stopped.value.code == 2 and message in " ".join(capsys.readouterr().err.split())
+    assert not (tmp_path / "out").exists()
+
+
+def test_evaluation_command_names_a_file_that_is_no_capql_checkpoint(tmp_path, capsys):
+    """A file torch cannot read, an SB3 model and a torch archive without CAPQL's policy are named as no CAPQL
+    checkpoint; each failed with a traceback from torch or from CAPQL's network builder otherwise."""
+    import torch
+    from stable_baselines3 import SAC
+
+    SAC("MlpPolicy", gym.make("mo-bh-dyn-v0"), device="cpu").save(tmp_path / "sac.zip")
+    torch.save({"policy_state_dict": {"mean.weight": torch.zeros(14, 8)}}, tmp_path / "empty.tar")
+    options = ["--algo", "capql", "--weights", "1", "0", "0", "--env", "mo-bh-dyn-v0", "--out", str(tmp_path / "o")]
+    for path in (Path(__file__), tmp_path / "sac.zip", tmp_path / "empty.tar"):
+        with pytest.raises(SystemExit) as stopped:
+            evaluation_main(["--policy", str(path), *options, "--seeds", "1", "--max-steps", "5"])
+        error = " ".join(capsys.readouterr().err.split())
+        assert stopped.value.code == 2 and f"{path} is not a CAPQL checkpoint" in error
 
 
 def test_evaluation_command(tmp_path):
