@@ -507,6 +507,28 @@ def test_healthy_reward_only_while_healthy():
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
+def test_a_waist_height_on_a_bound_of_the_healthy_range_is_unhealthy(env_id):
+    """The range is open, as Gymnasium's Humanoid's: a seeded step replayed with a bound set to the height it
+    reaches ends the episode; the range widened by one float past that height keeps it healthy."""
+    action = np.full(make(env_id).action_space.shape, 0.1, dtype=np.float32)
+
+    def first_step(z_range):
+        env = make(env_id, healthy_z_range=z_range)
+        env.reset(seed=0)
+        _, _, terminated, _, info = env.step(action)
+        return float(env.unwrapped.data.qpos[2]), terminated, info["reward_survive"], env.unwrapped.is_healthy
+
+    z, *_ = first_step(FACTS[env_id].healthy_z_range)
+    below, above = np.nextafter(z, -np.inf), np.nextafter(z, np.inf)
+    for z_range in ((z, z + 1.0), (z - 0.5, z)):
+        height, terminated, survive, healthy = first_step(z_range)
+        assert height == z and terminated and survive == 0.0 and not healthy
+    for z_range in ((below, z + 1.0), (z - 0.5, above)):
+        height, terminated, survive, healthy = first_step(z_range)
+        assert height == z and not terminated and survive > 0.0 and healthy
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
 def test_a_state_set_between_steps_is_no_motion(env_id):
     """The step's displacement starts from the CoM before its physics, as in Gymnasium's envs: a robot moved
     1 m by set_state between steps earns what its unmoved twin earns (it read 100 m/s and 1000 forward)."""
