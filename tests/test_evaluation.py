@@ -266,6 +266,22 @@ def test_stacked_perturbations_draw_independently():
     assert (observation - clean).std() == pytest.approx(0.05 * np.sqrt(2), rel=0.08)
 
 
+def test_observation_noise_and_action_noise_draw_from_streams_of_their_own():
+    """Both draw standard normals from a child of the reset seed; under one seed they are unrelated. With the
+    stream shared, the observation noise of the reset repeated the action noise of the first step."""
+    from bh_dyn_env.wrappers import ActionNoise
+
+    sigma = 0.05
+    noisy = ObservationNoise(ActionNoise(gym.make("bh-dyn-v0"), sigma=sigma), sigma=sigma)
+    clean = gym.make("bh-dyn-v0")
+    half_range = (noisy.action_space.high - noisy.action_space.low) / 2
+    for seed in range(3):
+        observation_noise = (noisy.reset(seed=seed)[0] - clean.reset(seed=seed)[0]) / sigma
+        noisy.step(np.zeros(14, dtype=np.float32))
+        action_noise = noisy.unwrapped.data.ctrl / (sigma * half_range)
+        assert np.abs(action_noise).max() > 0.1 and not np.isclose(action_noise, observation_noise[:14]).any()
+
+
 @pytest.mark.parametrize(
     "stack",
     [
