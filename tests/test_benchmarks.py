@@ -404,6 +404,28 @@ def test_smoke_final_policies_are_evaluated_for_robustness(name, smoke_root):
     assert "robustness.perturbed_survival" in (folder / "summary.md").read_text()
 
 
+def test_evaluation_command_reproduces_a_runs_robustness_report(smoke_root, tmp_path):
+    """`python -m bh_dyn_env.evaluation` given a finished Exp. 4 run's checkpoint, SAC's model or CAPQL's with
+    the equal weights the run evaluates it with, writes the run's own robustness report: a user's re-evaluation
+    measures the same policy."""
+    from bh_dyn_env.evaluation import main as evaluation_main
+
+    _, folder = smoke("exp4_sac_vs_capql", smoke_root)
+    for arm, policy, options in (
+        ("sac", "model.zip", ["--algo", "sac"]),
+        ("capql", "capql.tar", ["--algo", "capql", "--weights", *[repr(1 / 3)] * 3]),
+    ):
+        run = next((folder / "runs").glob(f"*-{arm}__0__*"))
+        report = json.loads((run / "robustness.json").read_text())
+        assert report["seeds"] == list(range(len(report["seeds"])))  # the command's seeds, 0..N-1
+        out = tmp_path / arm
+        evaluation_main(["--policy", str(run / "checkpoint" / policy), *options, "--env", report["env_id"],
+                         "--seeds", str(len(report["seeds"])), "--max-steps", str(report["max_steps"]),
+                         "--conditions", *report["conditions"], "--out", str(out)])  # fmt: skip
+        again = json.loads((out / "robustness.json").read_text())
+        assert again["conditions"] == report["conditions"] and again["env_id"] == report["env_id"]
+
+
 def test_summary_cells_say_how_many_seeds_have_a_figure():
     """A table cell averaged over fewer seeds than the experiment ran says how many; none gives n/a."""
     load_script("exp2_sac_reference")  # puts the harness on sys.path
