@@ -456,8 +456,9 @@ def check_policy(policy: Any, env: gym.Env, env_id: str) -> None:
             )
 
 
-def _checked_weights(weights: Any, dim: int | None) -> np.ndarray:
-    """Preference weights as a float32 vector of ``dim`` (if known) non-negative finite entries, not all zero."""
+def _checked_weights(weights: Any, dim: int | None, name: str = "weights") -> np.ndarray:
+    """Preference weights as a float32 vector of ``dim`` (if known) non-negative finite entries, not all zero;
+    a ValueError names them as ``name``."""
     count = "one or more" if dim is None else str(dim)
     try:  # any array-like (a list, a NumPy array, a tensor), not a string or mapping NumPy would wrap
         given = None if isinstance(weights, str | bytes | Mapping) else np.asarray(weights)
@@ -466,7 +467,7 @@ def _checked_weights(weights: Any, dim: int | None) -> np.ndarray:
     w = given.astype(np.float64) if given is not None and given.dtype.kind in "fiu" else None
     shape_ok = w is not None and w.ndim == 1 and w.size >= 1 and (dim is None or w.size == dim)
     if not (shape_ok and np.isfinite(w).all() and (w >= 0).all() and w.any()):
-        raise ValueError(f"weights must be {count} finite non-negative numbers, not all zero, got {weights!r}")
+        raise ValueError(f"{name} must be {count} finite non-negative numbers, not all zero, got {weights!r}")
     return w.astype(np.float32)
 
 
@@ -547,48 +548,75 @@ def _load_sb3(path: str, algo: str) -> Any:
         raise ImportError("loading SB3 models needs the train extra: pip install 'bh-dyn-env[train]'") from error
     algorithm = getattr(stable_baselines3, algo.upper(), None)
     if algorithm is None:
-        raise ValueError(f"--algo {algo!r} is not a Stable-Baselines3 algorithm")
+        raise ValueError(f"--algo {algo!r} is neither capql nor a Stable-Baselines3 algorithm")
     try:
         return algorithm.load(path, device="cpu")
     # SB3's, for another file or algorithm; a zip without SB3's data (a CAPQL checkpoint) fails an assert
     except (AssertionError, AttributeError, KeyError, TypeError, ValueError) as error:
         raise ValueError(
             f"{path} is not a {algorithm.__name__} model (is --algo right?): {error}. A CAPQL checkpoint "
-            "takes --algo capql --weights ..."
+            "takes --algo capql --weights ... and a multi-objective --env"
         ) from error
 
 
 def _load_capql(path: str, env: gym.Env, env_id: str) -> Any:
     """A morl-baselines CAPQL agent for ``env`` with the policy of the checkpoint ``CAPQL.save`` wrote at ``path``.
 
-    The checkpoint holds no hyperparameters, so the hidden layers' widths are read from the policy's
-    weights. Only the policy is loaded: it is all that ``eval(obs, w)`` runs.
+    The file is read with torch's ``weights_only``: tensors and plain containers, no Python objects,
+    so no code in it runs and no replay memory is read (the benchmarks keep theirs in a file of its
+    own). The checkpoint holds no hyperparameters: the hidden layers' widths are read from the
+    policy's weights. Only the policy is loaded; it is all that ``eval(obs, w)`` runs.
     """
     try:
         import torch
         from morl_baselines.multi_policy.capql.capql import CAPQL
     except ImportError as error:
         raise ImportError("loading CAPQL checkpoints needs the train extra: pip install 'bh-dyn-env[train]'") from error
-    if not hasattr(env.unwrapped, "reward_space"):
-        raise ValueError(f"--algo capql needs a multi-objective environment (an mo- id), got {env_id!r}")
-    try:  # CAPQL pickles its replay memory beside the networks: only a full unpickling reads it (as SB3's load)
-        state = torch.load(path, map_location="cpu", weights_only=False)["policy_state_dict"]
-        widths = [w.shape[0] for name, w in state.items() if name.startswith("latent_pi.") and w.ndim == 2]
-    except (EOFError, pickle.UnpicklingError, RuntimeError, AttributeError, KeyError, TypeError) as error:
-        widths, problem = [], repr(error)
-    else:
-        problem = "its policy has no hidden layers (latent_pi)"
-    if not widths:
-        raise ValueError(f"{path} is not a CAPQL checkpoint (the .tar of morl-baselines' CAPQL.save): {problem}")
-    agent = CAPQL(env, net_arch=widths, buffer_size=1, log=False, device="cpu")
+    not_checkpoint = f"{path} is not a CAPQL checkpoint (the .tar of morl-baselines' CAPQL.save)"
     try:
-        agent.policy.load_state_dict(state)
-    except RuntimeError as error:  # the layers' shapes follow the spaces of the env it was trained on
+        checkpoint = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as error:
+        if "Unsupported global" not in str(error):  # torch's words for an object it would have to unpickle
+            raise ValueError(f"{not_checkpoint}: torch cannot read it") from error
+        raise ValueError(
+            f"{path} holds Python objects beside its tensors, such as the replay memory CAPQL.save keeps "
+            "unless save_replay_buffer=False. They are not unpickled here: that would run code from the file "
+            "and read the whole memory. Save the agent with save_replay_buffer=False, or load it with "
+            "CAPQL.load and call evaluate(agent, weights=...)"
+        ) from error
+    except Exception as error:  # whatever else torch raises on a file it cannot read: empty, truncated, no archive
+        raise ValueError(f"{not_checkpoint}: torch cannot read it ({type(error).__name__}: {error})") from error
+    state = checkpoint.get("policy_state_dict") if isinstance(checkpoint, Mapping) else None
+    tensors = state if isinstance(state, Mapping) and all(isinstance(v, torch.Tensor) for v in state.values()) else {}
+    widths = [w.shape[0] for name, w in tensors.items() if str(name).startswith("latent_pi.") and w.ndim == 2]
+    if not widths or min(widths) < 1:
+        raise ValueError(f"{not_checkpoint}: it holds no policy network (policy_state_dict with latent_pi layers)")
+    agent = CAPQL(env, net_arch=widths, buffer_size=1, log=False, device="cpu")
+    given, expected = set(tensors), set(agent.policy.state_dict())
+    if given != expected:
+        missing, unexpected = expected - given, given - expected
+        differences = [f"lacks {sorted(map(str, missing))}"] if missing else []
+        if unexpected:
+            differences.append(f"has {sorted(map(str, unexpected))}, which CAPQL's has not")
+        raise ValueError(f"{not_checkpoint}: its policy {' and '.join(differences)}")
+    try:
+        agent.policy.load_state_dict(tensors)
+    except RuntimeError as error:  # the sizes: the layers' shapes follow the spaces of the env it was trained on
         raise ValueError(
             f"{path} holds a CAPQL policy for other spaces than {env_id!r}'s: was it trained on another "
             f"environment, or with other env_kwargs? {error}"
         ) from error
     return agent
+
+
+def _preference(weights: Sequence[float], env: gym.Env, env_id: str) -> np.ndarray:
+    """``--weights`` for a CAPQL policy on ``env``, scaled to sum to 1 as the weights CAPQL trains with do."""
+    dim = getattr(env.unwrapped, "reward_dim", None)
+    if dim is None:
+        raise ValueError(f"--algo capql needs a multi-objective environment (an mo- id), got {env_id!r}")
+    _checked_weights(weights, dim, name="--weights")
+    given = np.asarray(weights, dtype=np.float64)
+    return given / given.sum()
 
 
 def _json_object(text: str) -> dict[str, Any]:
@@ -637,7 +665,7 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
     parser.add_argument("--algo", help="algorithm of a saved policy: an SB3 one (sac, td3, ...) or capql; sac if not "
                         "given", default=argparse.SUPPRESS)  # fmt: skip
     parser.add_argument(
-        "--weights", type=float, nargs="+", help="preference weights of a CAPQL policy, one per objective"
+        "--weights", type=float, nargs="+", help="a CAPQL policy's preference, a weight per objective, scaled to sum 1"
     )
     parser.add_argument("--env", default="bh-dyn-v0", help="environment id")
     parser.add_argument(
@@ -664,7 +692,7 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
     for option, value in (("--seeds", args.seeds), ("--max-steps", args.max_steps)):
         if value < 1:
             parser.error(f"{option} must be a positive integer, got {value}")
-    algo = getattr(args, "algo", "sac").lower()
+    algo, weights = getattr(args, "algo", "sac").lower(), None
     if args.policy in BASELINES:
         if hasattr(args, "algo"):
             parser.error(f"--algo {args.algo!r} was given, but the baseline {args.policy!r} is no saved model")
@@ -686,9 +714,9 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
         parser.error(f"cannot make --env {args.env!r} with --env-kwargs {json.dumps(args.env_kwargs)}: {error}")
     try:  # an env of another package, or a model trained on another observation: named before --out is made
         require_measurable(probe, args.env)
-        if algo == "capql":  # built for the env's spaces; the agent keeps the probe only for them
-            policy = _load_capql(args.policy, probe, args.env)
-            _checked_weights(args.weights, probe.unwrapped.reward_dim)
+        if algo == "capql":  # the weights first: they cost nothing to check, the checkpoint's loading may
+            weights = _preference(args.weights, probe, args.env)
+            policy = _load_capql(args.policy, probe, args.env)  # built for the probe's spaces, which it keeps
         check_policy(policy, probe, args.env)
     except ValueError as error:
         parser.error(str(error))
@@ -707,7 +735,7 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
     json_path, plot_path = _writable_outputs(parser, args.out, args.overwrite)  # before the episodes, not after
     try:
         report = evaluate(
-            policy, args.env, conditions, range(args.seeds), args.max_steps, args.weights, env_kwargs=args.env_kwargs
+            policy, args.env, conditions, range(args.seeds), args.max_steps, weights, env_kwargs=args.env_kwargs
         )
     except ValueError as error:  # anything else evaluate refuses
         parser.error(str(error))

@@ -406,14 +406,17 @@ def test_smoke_final_policies_are_evaluated_for_robustness(name, smoke_root):
 
 def test_evaluation_command_reproduces_a_runs_robustness_report(smoke_root, tmp_path):
     """`python -m bh_dyn_env.evaluation` given a finished Exp. 4 run's checkpoint, SAC's model or CAPQL's with
-    the equal weights the run evaluates it with, writes the run's own robustness report: a user's re-evaluation
-    measures the same policy."""
+    the equal weights the run evaluates it with (1 1 1, scaled to a third each), writes the run's own robustness
+    report but for the policy's name: a user's re-evaluation measures the same policy. CAPQL's checkpoint holds
+    tensors only, its replay memory being a file of its own."""
+    import torch
+
     from bh_dyn_env.evaluation import main as evaluation_main
 
     _, folder = smoke("exp4_sac_vs_capql", smoke_root)
     for arm, policy, options in (
         ("sac", "model.zip", ["--algo", "sac"]),
-        ("capql", "capql.tar", ["--algo", "capql", "--weights", *[repr(1 / 3)] * 3]),
+        ("capql", "capql.tar", ["--algo", "capql", "--weights", "1", "1", "1"]),
     ):
         run = next((folder / "runs").glob(f"*-{arm}__0__*"))
         report = json.loads((run / "robustness.json").read_text())
@@ -423,7 +426,11 @@ def test_evaluation_command_reproduces_a_runs_robustness_report(smoke_root, tmp_
                          "--seeds", str(len(report["seeds"])), "--max-steps", str(report["max_steps"]),
                          "--conditions", *report["conditions"], "--out", str(out)])  # fmt: skip
         again = json.loads((out / "robustness.json").read_text())
-        assert again["conditions"] == report["conditions"] and again["env_id"] == report["env_id"]
+        name = arm.upper()
+        assert (again.pop("policy"), report.pop("policy")) == (name, f"{name} on {report['env_id']}, seed 0")
+        assert again == report
+    checkpoint = torch.load(run / "checkpoint" / "capql.tar", weights_only=True)  # refuses any pickled object
+    assert "replay_buffer" not in checkpoint and (run / "checkpoint" / "replay_buffer.pkl").stat().st_size > 0
 
 
 def test_summary_cells_say_how_many_seeds_have_a_figure():

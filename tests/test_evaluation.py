@@ -653,7 +653,7 @@ def test_evaluation_command_checks_the_output_folder_first(tmp_path, capsys):
     [
         (["--env", "no-such-env-v0"], "cannot make --env 'no-such-env-v0'"),  # a NameNotFound traceback before
         (["--env-kwargs", '{"foo": 1}'], "cannot make --env 'bh-dyn-v0' with --env-kwargs {\"foo\": 1}"),
-        (["--algo", "ppo2", "--policy", __file__], "--algo 'ppo2' is not a Stable-Baselines3 algorithm"),
+        (["--algo", "ppo2", "--policy", __file__], "--algo 'ppo2' is neither capql nor a Stable-Baselines3 algorithm"),
         (["--policy", __file__], "is not a SAC model"),  # not a zip file: SB3's ValueError traceback before
         (["--env-kwargs", '{"max_episode_steps": 5}'], "must not set max_episode_steps"),
         (["--env", "Humanoid-v5"], "'Humanoid-v5' is not an environment of bh_dyn_env"),  # after --out was made
@@ -707,25 +707,27 @@ def test_evaluation_command_names_a_zip_that_is_no_sb3_model(tmp_path, capsys):
         evaluation_main(["--policy", str(checkpoint), "--seeds", "1", "--max-steps", "5", "--out", str(tmp_path / "o")])
     error = " ".join(capsys.readouterr().err.split())
     assert stopped.value.code == 2 and f"{checkpoint} is not a SAC model" in error
-    assert "A CAPQL checkpoint takes --algo capql --weights" in error
+    assert "A CAPQL checkpoint takes --algo capql --weights ... and a multi-objective --env" in error
 
 
-def save_capql(directory: Path, **env_kwargs) -> tuple[object, Path]:
-    """An untrained morl-baselines CAPQL agent of small, unequal layers, saved as the benchmarks save it."""
+def save_capql(directory: Path, replay_memory: bool = False, **env_kwargs) -> tuple[object, Path]:
+    """An untrained morl-baselines CAPQL agent of small, unequal layers, saved as the benchmarks save it (without
+    its replay memory) or, with ``replay_memory``, as CAPQL.save does by default."""
     import mo_gymnasium as mo_gym
     from morl_baselines.multi_policy.capql.capql import CAPQL
 
     agent = CAPQL(mo_gym.make("mo-bh-dyn-v0", **env_kwargs), net_arch=[24, 16], log=False, seed=0, device="cpu")
-    agent.save(save_dir=str(directory), filename="capql", save_replay_buffer=True)
+    agent.save(save_dir=str(directory), filename="capql", save_replay_buffer=replay_memory)
     return agent, directory / "capql.tar"
 
 
 def test_evaluation_command_evaluates_a_capql_checkpoint(tmp_path):
     """A CAPQL checkpoint with --algo capql and --weights gives the report that evaluate() gives for the agent
-    that saved it with those weights (its layer widths read from the checkpoint); other weights give another."""
+    that saved it with those weights scaled to sum to 1 (its layer widths read from the checkpoint); other
+    weights give another."""
     agent, checkpoint = save_capql(tmp_path / "run")
     common = ["--env", "mo-bh-dyn-v0", "--seeds", "2", "--max-steps", "30", "--conditions", "nominal", "mass_1.2"]
-    report = evaluation_main(["--policy", str(checkpoint), "--algo", "capql", "--weights", "0.2", "0.3", "0.5",
+    report = evaluation_main(["--policy", str(checkpoint), "--algo", "CAPQL", "--weights", "2", "3", "5",
                               *common, "--out", str(tmp_path / "out")])  # fmt: skip
     conditions = [c for c in default_conditions("mo-bh-dyn-v0") if c.name in ("nominal", "mass_1.2")]
     direct = evaluate(agent, "mo-bh-dyn-v0", conditions, (0, 1), 30, weights=(0.2, 0.3, 0.5))
@@ -741,8 +743,9 @@ def test_evaluation_command_evaluates_a_capql_checkpoint(tmp_path):
         (["--algo", "capql", "--env", "mo-bh-dyn-v0"], "--algo capql needs --weights, one per objective"),
         (["--policy", "zero", "--weights", "1", "0", "0"], "only a CAPQL checkpoint (--algo capql) takes them"),
         (["--algo", "capql", "--weights", "1"], "--algo capql needs a multi-objective environment (an mo- id)"),
-        (["--algo", "capql", "--weights", "1", "0", "--env", "mo-bh-dyn-v0"], "weights must be 3 finite"),
-        (["--algo", "capql", "--weights", "0", "0", "0", "--env", "mo-bh-dyn-v0"], "weights must be 3 finite"),
+        (["--algo", "capql", "--weights", "1", "0", "--env", "mo-bh-dyn-v0"], "--weights must be 3 finite"),
+        (["--algo", "capql", "--weights", "0", "0", "0", "--env", "mo-bh-dyn-v0"], "--weights must be 3 finite"),
+        (["--algo", "capql", "--weights", "1", "nan", "0", "--env", "mo-bh-dyn-v0"], "--weights must be 3 finite"),
         (
             [
                 "--algo",
@@ -772,19 +775,49 @@ def test_evaluation_command_names_bad_capql_options(arguments, message, tmp_path
 
 
 def test_evaluation_command_names_a_file_that_is_no_capql_checkpoint(tmp_path, capsys):
-    """A file torch cannot read, an SB3 model and a torch archive without CAPQL's policy are named as no CAPQL
-    checkpoint; each failed with a traceback from torch or from CAPQL's network builder otherwise."""
+    """Files torch cannot read (text, empty, truncated, an SB3 model) and torch files without CAPQL's policy (a
+    tensor, a policy of missing entries, a layer of no width) are named as no CAPQL checkpoint, before --out is
+    made; a checkpoint with its replay memory is named with the ways to evaluate it. Each gave a traceback, a
+    policy of no units, or read the whole memory into RAM before."""
     import torch
     from stable_baselines3 import SAC
 
+    _, checkpoint = save_capql(tmp_path / "run")
     SAC("MlpPolicy", gym.make("mo-bh-dyn-v0"), device="cpu").save(tmp_path / "sac.zip")
-    torch.save({"policy_state_dict": {"mean.weight": torch.zeros(14, 8)}}, tmp_path / "empty.tar")
-    options = ["--algo", "capql", "--weights", "1", "0", "0", "--env", "mo-bh-dyn-v0", "--out", str(tmp_path / "o")]
-    for path in (Path(__file__), tmp_path / "sac.zip", tmp_path / "empty.tar"):
+    files = {
+        "text.py": Path(__file__).read_bytes(),
+        "empty.tar": b"",
+        "truncated.tar": checkpoint.read_bytes()[:5000],
+        "sac.zip": (tmp_path / "sac.zip").read_bytes(),
+    }
+    for name, content in files.items():
+        (tmp_path / name).write_bytes(content)
+    torch.save(torch.zeros(3), tmp_path / "tensor.tar")
+    torch.save({"policy_state_dict": {"latent_pi.0.weight": torch.zeros(16, 8)}}, tmp_path / "missing.tar")
+    torch.save({"policy_state_dict": {"latent_pi.0.weight": torch.zeros(0, 8)}}, tmp_path / "no_width.tar")
+    out = tmp_path / "out"
+    options = ["--algo", "capql", "--weights", "1", "0", "0", "--env", "mo-bh-dyn-v0", "--out", str(out)]
+    errors = {}
+    for name in [*files, "tensor.tar", "missing.tar", "no_width.tar"]:
         with pytest.raises(SystemExit) as stopped:
-            evaluation_main(["--policy", str(path), *options, "--seeds", "1", "--max-steps", "5"])
-        error = " ".join(capsys.readouterr().err.split())
-        assert stopped.value.code == 2 and f"{path} is not a CAPQL checkpoint" in error
+            evaluation_main(["--policy", str(tmp_path / name), *options, "--seeds", "1", "--max-steps", "5"])
+        errors[name] = " ".join(capsys.readouterr().err.split())
+        assert stopped.value.code == 2 and f"{tmp_path / name} is not a CAPQL checkpoint" in errors[name], name
+    assert "torch cannot read it" in errors["truncated.tar"] and "holds no policy network" in errors["tensor.tar"]
+    assert "its policy lacks [" in errors["missing.tar"] and "'latent_pi.0.bias'" in errors["missing.tar"]
+    assert "'latent_pi.0.weight'" not in errors["missing.tar"] and "which CAPQL's has not" not in errors["missing.tar"]
+    assert "holds no policy network" in errors["no_width.tar"]
+    _, with_memory = save_capql(tmp_path / "memory", replay_memory=True)
+    with pytest.raises(SystemExit) as stopped:
+        evaluation_main(["--policy", str(with_memory), *options, "--seeds", "1", "--max-steps", "5"])
+    error = " ".join(capsys.readouterr().err.split())
+    assert stopped.value.code == 2 and "holds Python objects beside its tensors" in error
+    assert "save_replay_buffer=False" in error and "evaluate(agent, weights=...)" in error
+    with pytest.raises(SystemExit) as stopped:  # weights for an SB3 model: refused, not ignored
+        evaluation_main(["--policy", str(tmp_path / "sac.zip"), "--weights", "1", "0", "0", "--env", "mo-bh-dyn-v0",
+                         "--seeds", "1", "--max-steps", "5", "--out", str(out)])  # fmt: skip
+    assert stopped.value.code == 2 and "only a CAPQL checkpoint (--algo capql) takes them" in capsys.readouterr().err
+    assert not out.exists()
 
 
 def test_evaluation_command(tmp_path):

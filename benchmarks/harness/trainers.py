@@ -9,6 +9,7 @@ of CAPQL's update, which are pointed at this run's logger while CAPQL trains.
 
 from __future__ import annotations
 
+import pickle
 import sys
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator, Mapping
@@ -238,12 +239,18 @@ class CAPQLTrainer(Trainer):
             self._on_losses(int(data["global_step"]), losses)
 
     def save(self, directory: Path) -> dict[str, Any]:
-        self._agent.save(save_dir=str(directory), filename="capql", save_replay_buffer=True)
+        # The networks apart from the replay memory, as SB3's model.zip and replay_buffer.pkl: capql.tar then
+        # holds tensors only, which torch loads with weights_only (as `python -m bh_dyn_env.evaluation` does).
+        self._agent.save(save_dir=str(directory), filename="capql", save_replay_buffer=False)
+        with (directory / "replay_buffer.pkl").open("wb") as file:
+            pickle.dump(self._agent.replay_buffer, file, protocol=pickle.HIGHEST_PROTOCOL)
         return {"global_step": self._agent.global_step, "num_episodes": self._agent.num_episodes}
 
     def load(self, directory: Path, state: Mapping[str, Any], seed: int) -> None:
         size = self._agent.buffer_size  # this run's cap, larger than the checkpoint's if chunks were added
-        self._agent.load(str(directory / "capql.tar"), load_replay_buffer=True)
+        self._agent.load(str(directory / "capql.tar"), load_replay_buffer=False)
+        with (directory / "replay_buffer.pkl").open("rb") as file:
+            self._agent.replay_buffer = pickle.load(file)
         grow_capql_memory(self._agent.replay_buffer, size)
         self._agent.global_step = int(state["global_step"])
         self._agent.num_episodes = int(state["num_episodes"])
