@@ -714,7 +714,7 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
         parser.error(f"cannot make --env {args.env!r} with --env-kwargs {json.dumps(args.env_kwargs)}: {error}")
     try:  # an env of another package, or a model trained on another observation: named before --out is made
         require_measurable(probe, args.env)
-        if algo == "capql":  # the weights first: they cost nothing to check, the checkpoint's loading may
+        if algo == "capql":  # the weights before the checkpoint, which takes longer to read
             weights = _preference(args.weights, probe, args.env)
             policy = _load_capql(args.policy, probe, args.env)  # built for the probe's spaces, which it keeps
         check_policy(policy, probe, args.env)
