@@ -458,17 +458,25 @@ def check_policy(policy: Any, env: gym.Env, env_id: str) -> None:
 
 def _checked_weights(weights: Any, dim: int | None, name: str = "weights") -> np.ndarray:
     """Preference weights as a float32 vector of ``dim`` (if known) non-negative finite entries, not all zero;
-    a ValueError names them as ``name``."""
+    a ValueError names them as ``name``.
+
+    They are checked as the float32 numbers the agent is given: 1e39 would reach it as inf, and 1e-46 as 0.
+    """
     count = "one or more" if dim is None else str(dim)
     try:  # any array-like (a list, a NumPy array, a tensor), not a string or mapping NumPy would wrap
         given = None if isinstance(weights, str | bytes | Mapping) else np.asarray(weights)
     except (TypeError, ValueError):
         given = None
-    w = given.astype(np.float64) if given is not None and given.dtype.kind in "fiu" else None
+    w = None
+    if given is not None and given.dtype.kind in "fiu":
+        with np.errstate(over="ignore"):  # beyond float32's range: inf, refused below
+            w = given.astype(np.float32)
     shape_ok = w is not None and w.ndim == 1 and w.size >= 1 and (dim is None or w.size == dim)
     if not (shape_ok and np.isfinite(w).all() and (w >= 0).all() and w.any()):
-        raise ValueError(f"{name} must be {count} finite non-negative numbers, not all zero, got {weights!r}")
-    return w.astype(np.float32)
+        raise ValueError(
+            f"{name} must be {count} finite non-negative numbers, not all zero, in float32, got {weights!r}"
+        )
+    return w
 
 
 def _warn_if_never_pushed(env: gym.Env, condition: str, max_steps: int) -> None:
