@@ -24,6 +24,7 @@ import contextlib
 import json
 import math
 import pickle
+import re
 import statistics
 import tempfile
 import warnings
@@ -570,35 +571,16 @@ def _load_sb3(path: str, algo: str) -> Any:
 def _load_capql(path: str, env: gym.Env, env_id: str) -> Any:
     """A morl-baselines CAPQL agent for ``env`` with the policy of the checkpoint ``CAPQL.save`` wrote at ``path``.
 
-    The file is read with torch's ``weights_only``: tensors and plain containers, no Python objects,
-    so no code in it runs and no replay memory is read (the benchmarks keep theirs in a file of its
-    own). The checkpoint holds no hyperparameters: the hidden layers' widths are read from the
-    policy's weights. Only the policy is loaded; it is all that ``eval(obs, w)`` runs.
+    The checkpoint holds no hyperparameters: the hidden layers' widths are read from the policy's
+    weights, and checked against ``env``'s spaces before anything is built. Only the policy is
+    loaded; it is all that ``eval(obs, w)`` runs.
     """
     try:
-        import torch
         from morl_baselines.multi_policy.capql.capql import CAPQL
     except ImportError as error:
         raise ImportError("loading CAPQL checkpoints needs the train extra: pip install 'bh-dyn-env[train]'") from error
-    not_checkpoint = f"{path} is not a CAPQL checkpoint (the .tar of morl-baselines' CAPQL.save)"
-    try:
-        checkpoint = torch.load(path, map_location="cpu", weights_only=True)
-    except pickle.UnpicklingError as error:
-        if "Unsupported global" not in str(error):  # torch's words for an object it would have to unpickle
-            raise ValueError(f"{not_checkpoint}: torch cannot read it") from error
-        raise ValueError(
-            f"{path} holds Python objects beside its tensors, such as the replay memory CAPQL.save keeps "
-            "unless save_replay_buffer=False. They are not unpickled here: that would run code from the file "
-            "and read the whole memory. Save the agent with save_replay_buffer=False, or load it with "
-            "CAPQL.load and call evaluate(agent, weights=...)"
-        ) from error
-    except Exception as error:  # whatever else torch raises on a file it cannot read: empty, truncated, no archive
-        raise ValueError(f"{not_checkpoint}: torch cannot read it ({type(error).__name__}: {error})") from error
-    state = checkpoint.get("policy_state_dict") if isinstance(checkpoint, Mapping) else None
-    tensors = state if isinstance(state, Mapping) and all(isinstance(v, torch.Tensor) for v in state.values()) else {}
-    widths = [w.shape[0] for name, w in tensors.items() if str(name).startswith("latent_pi.") and w.ndim == 2]
-    if not widths or min(widths) < 1:
-        raise ValueError(f"{not_checkpoint}: it holds no policy network (policy_state_dict with latent_pi layers)")
+    tensors = _policy_tensors(path)
+    widths = _hidden_widths(tensors, env.observation_space.shape[0] + env.unwrapped.reward_dim, path, env_id)
     agent = CAPQL(env, net_arch=widths, buffer_size=1, log=False, device="cpu")
     given, expected = set(tensors), set(agent.policy.state_dict())
     if given != expected:
@@ -606,15 +588,69 @@ def _load_capql(path: str, env: gym.Env, env_id: str) -> Any:
         differences = [f"lacks {sorted(map(str, missing))}"] if missing else []
         if unexpected:
             differences.append(f"has {sorted(map(str, unexpected))}, which CAPQL's has not")
-        raise ValueError(f"{not_checkpoint}: its policy {' and '.join(differences)}")
+        raise ValueError(f"{path} is not a CAPQL checkpoint: its policy {' and '.join(differences)}")
     try:
         agent.policy.load_state_dict(tensors)
-    except RuntimeError as error:  # the sizes: the layers' shapes follow the spaces of the env it was trained on
+    except RuntimeError as error:  # the sizes: the output layers' follow the action space it was trained on
         raise ValueError(
             f"{path} holds a CAPQL policy for other spaces than {env_id!r}'s: was it trained on another "
             f"environment, or with other env_kwargs? {error}"
         ) from error
     return agent
+
+
+def _policy_tensors(path: str) -> dict[str, Any]:
+    """The policy's entries of a CAPQL checkpoint: finite floating-point tensors, read with torch's ``weights_only``
+    (tensors and plain containers, no Python objects, so no code in the file runs) and memory-mapped, so that
+    the rest of the checkpoint is not read."""
+    import torch
+
+    not_checkpoint = f"{path} is not a CAPQL checkpoint (the .tar of morl-baselines' CAPQL.save)"
+    try:
+        checkpoint = torch.load(path, map_location="cpu", weights_only=True, mmap=True)
+    except pickle.UnpicklingError as error:
+        # torch's words for an object it would have to unpickle: "Unsupported global" (2.4 on), "class" (2.3)
+        if not re.search(r"Unsupported (global|class)", str(error)):
+            detail = str(error).rpartition("WeightsUnpickler error:")[2].strip()
+            raise ValueError(f"{not_checkpoint}: torch cannot read it ({detail})") from error
+        raise ValueError(
+            f"{path} holds Python objects beside its tensors, such as the replay memory CAPQL.save keeps "
+            "unless save_replay_buffer=False. They are not unpickled here: that would run code from the file "
+            "and read the whole memory. Save the agent with save_replay_buffer=False, or load it with "
+            "CAPQL.load and call evaluate(agent, weights=...) with weights that sum to 1"
+        ) from error
+    except Exception as error:  # whatever else torch raises on a file it cannot read: empty, truncated, no archive
+        raise ValueError(f"{not_checkpoint}: torch cannot read it ({type(error).__name__}: {error})") from error
+    state = checkpoint.get("policy_state_dict") if isinstance(checkpoint, Mapping) else None
+    if not isinstance(state, Mapping) or not state:
+        raise ValueError(f"{not_checkpoint}: it holds no policy network (policy_state_dict)")
+    for name, value in state.items():
+        dense = isinstance(value, torch.Tensor) and value.layout == torch.strided and not value.is_meta
+        if not (dense and value.is_floating_point()):
+            raise ValueError(f"{not_checkpoint}: its policy's {name!r} is no dense floating-point tensor")
+        if not torch.isfinite(value).all():
+            raise ValueError(f"{path} holds a CAPQL policy with NaN or infinite weights in {name!r}")
+    return dict(state)
+
+
+def _hidden_widths(tensors: Mapping[str, Any], inputs: int, path: str, env_id: str) -> list[int]:
+    """The widths of a CAPQL policy's hidden layers (``latent_pi``), each taking the one before it as input
+    and the first ``inputs`` numbers: the observation and the weights of ``env_id``."""
+    layers = [w for name, w in tensors.items() if str(name).startswith("latent_pi.") and w.ndim == 2]
+    if not layers:
+        raise ValueError(f"{path} is not a CAPQL checkpoint: its policy has no hidden layers (latent_pi)")
+    if layers[0].shape[1] != inputs:
+        raise ValueError(
+            f"{path} holds a CAPQL policy for other spaces than {env_id!r}'s: its first layer takes "
+            f"{layers[0].shape[1]} inputs, {env_id!r}'s observation and weights are {inputs}: was it trained on "
+            "another environment, or with other env_kwargs?"
+        )
+    widths = [w.shape[0] for w in layers]
+    if min(widths) < 1 or [w.shape[1] for w in layers[1:]] != widths[:-1]:
+        raise ValueError(
+            f"{path} is not a CAPQL checkpoint: its hidden layers {[tuple(w.shape) for w in layers]} do not chain"
+        )
+    return widths
 
 
 def _preference(weights: Sequence[float], env: gym.Env, env_id: str) -> np.ndarray:

@@ -315,6 +315,32 @@ def test_capql_resumed_with_more_chunks_gets_the_larger_memory(tmp_path):
     env.close()
 
 
+def test_capql_checkpoints_of_the_earlier_layout_resume(tmp_path):
+    """A checkpoint from before the replay memory had a file of its own (inside capql.tar, as CAPQL.save keeps
+    it by default) resumes with its transitions; one with neither is refused by name, where CAPQL's load kept
+    an empty memory."""
+    module = load_script("exp4_sac_vs_capql")
+    from harness.config import parse
+    from harness.envs import make_env
+    from harness.trainers import CAPQLTrainer
+
+    args = parse(module.Args, module.PRESETS, ["--preset", "smoke", "--seeds", "0", "--arms", "capql"])
+    arm = module.build(args, tmp_path / "experiment", 1).arm("capql")
+    env = make_env(arm)
+    earlier = CAPQLTrainer(arm, env, 0, lambda *_: None, 150, np.zeros(3))
+    for k in range(3):
+        earlier.model.replay_buffer.push(np.full(2, k), [0.0], [1.0], [k], np.zeros(2), False)
+    earlier.model.save(save_dir=str(tmp_path), filename="capql", save_replay_buffer=True)
+    state = {"global_step": 3, "num_episodes": 0}
+    resumed = CAPQLTrainer(arm, env, 0, lambda *_: None, 150, np.zeros(3))
+    resumed.load(tmp_path, state, seed=1)
+    assert [int(t[0][0]) for t in resumed.model.replay_buffer.buffer] == [0, 1, 2]
+    earlier.model.save(save_dir=str(tmp_path), filename="capql", save_replay_buffer=False)
+    with pytest.raises(FileNotFoundError, match="holds CAPQL's networks but no replay memory"):
+        CAPQLTrainer(arm, env, 0, lambda *_: None, 150, np.zeros(3)).load(tmp_path, state, seed=1)
+    env.close()
+
+
 def test_smoke_tensorboard_has_the_panels(smoke_root):
     """TensorBoard holds the four panels and the reward terms, one event per logged row."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator

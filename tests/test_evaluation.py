@@ -778,9 +778,10 @@ def test_evaluation_command_names_bad_capql_options(arguments, message, tmp_path
 
 def test_evaluation_command_names_a_file_that_is_no_capql_checkpoint(tmp_path, capsys):
     """Files torch cannot read (text, empty, truncated, an SB3 model) and torch files without CAPQL's policy (a
-    tensor, a policy of missing entries, a layer of no width) are named as no CAPQL checkpoint, before --out is
-    made; a checkpoint with its replay memory is named with the ways to evaluate it. Each gave a traceback, a
-    policy of no units, or read the whole memory into RAM before."""
+    tensor, a policy of missing entries, hidden layers that do not chain, integer weights) are named as no CAPQL
+    checkpoint, a policy with a NaN weight as such, before --out is made; a checkpoint with its replay memory is
+    named with the ways to evaluate it. They gave tracebacks, policies of no units, an allocation of networks
+    10^9 units wide, NaN actions at the first step, or read the whole memory into RAM before."""
     import torch
     from stable_baselines3 import SAC
 
@@ -794,13 +795,22 @@ def test_evaluation_command_names_a_file_that_is_no_capql_checkpoint(tmp_path, c
     }
     for name, content in files.items():
         (tmp_path / name).write_bytes(content)
-    torch.save(torch.zeros(3), tmp_path / "tensor.tar")
-    torch.save({"policy_state_dict": {"latent_pi.0.weight": torch.zeros(16, 8)}}, tmp_path / "missing.tar")
-    torch.save({"policy_state_dict": {"latent_pi.0.weight": torch.zeros(0, 8)}}, tmp_path / "no_width.tar")
+    inputs = 455 + 3  # the observation and the weights
+    policies = {
+        "tensor.tar": torch.zeros(3),
+        "missing.tar": {"policy_state_dict": {"latent_pi.0.weight": torch.zeros(16, inputs)}},
+        "no_width.tar": {"policy_state_dict": {"latent_pi.0.weight": torch.zeros(0, inputs)}},
+        # 10^9 units from a file of a few hundred bytes: CAPQL's networks of that width failed to allocate
+        "unchained.tar": {"policy_state_dict": {"latent_pi.0.weight": torch.zeros(16, inputs),
+                                                "latent_pi.2.weight": torch.zeros(10**9, 0)}},
+        "integer.tar": {"policy_state_dict": {"latent_pi.0.weight": torch.zeros(16, inputs, dtype=torch.int32)}},
+    }  # fmt: skip
+    for name, content in policies.items():
+        torch.save(content, tmp_path / name)
     out = tmp_path / "out"
     options = ["--algo", "capql", "--weights", "1", "0", "0", "--env", "mo-bh-dyn-v0", "--out", str(out)]
     errors = {}
-    for name in [*files, "tensor.tar", "missing.tar", "no_width.tar"]:
+    for name in [*files, *policies]:
         with pytest.raises(SystemExit) as stopped:
             evaluation_main(["--policy", str(tmp_path / name), *options, "--seeds", "1", "--max-steps", "5"])
         errors[name] = " ".join(capsys.readouterr().err.split())
@@ -808,13 +818,21 @@ def test_evaluation_command_names_a_file_that_is_no_capql_checkpoint(tmp_path, c
     assert "torch cannot read it" in errors["truncated.tar"] and "holds no policy network" in errors["tensor.tar"]
     assert "its policy lacks [" in errors["missing.tar"] and "'latent_pi.0.bias'" in errors["missing.tar"]
     assert "'latent_pi.0.weight'" not in errors["missing.tar"] and "which CAPQL's has not" not in errors["missing.tar"]
-    assert "holds no policy network" in errors["no_width.tar"]
+    assert "(0, 458)] do not chain" in errors["no_width.tar"]
+    assert "(1000000000, 0)] do not chain" in errors["unchained.tar"]
+    assert "'latent_pi.0.weight' is no dense floating-point tensor" in errors["integer.tar"]
+    broken = torch.load(checkpoint, weights_only=True)
+    broken["policy_state_dict"]["mean.weight"][0, 0] = float("nan")  # refused here, not at the first step
+    torch.save(broken, tmp_path / "nan.tar")
+    with pytest.raises(SystemExit) as stopped:
+        evaluation_main(["--policy", str(tmp_path / "nan.tar"), *options, "--seeds", "1", "--max-steps", "5"])
+    assert stopped.value.code == 2 and "NaN or infinite weights in 'mean.weight'" in capsys.readouterr().err
     _, with_memory = save_capql(tmp_path / "memory", replay_memory=True)
     with pytest.raises(SystemExit) as stopped:
         evaluation_main(["--policy", str(with_memory), *options, "--seeds", "1", "--max-steps", "5"])
     error = " ".join(capsys.readouterr().err.split())
     assert stopped.value.code == 2 and "holds Python objects beside its tensors" in error
-    assert "save_replay_buffer=False" in error and "evaluate(agent, weights=...)" in error
+    assert "save_replay_buffer=False" in error and "evaluate(agent, weights=...) with weights that sum to 1" in error
     with pytest.raises(SystemExit) as stopped:  # weights for an SB3 model: refused, not ignored
         evaluation_main(["--policy", str(tmp_path / "sac.zip"), "--weights", "1", "0", "0", "--env", "mo-bh-dyn-v0",
                          "--seeds", "1", "--max-steps", "5", "--out", str(out)])  # fmt: skip

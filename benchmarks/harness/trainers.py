@@ -248,9 +248,14 @@ class CAPQLTrainer(Trainer):
 
     def load(self, directory: Path, state: Mapping[str, Any], seed: int) -> None:
         size = self._agent.buffer_size  # this run's cap, larger than the checkpoint's if chunks were added
-        self._agent.load(str(directory / "capql.tar"), load_replay_buffer=False)
-        with (directory / "replay_buffer.pkl").open("rb") as file:
-            self._agent.replay_buffer = pickle.load(file)
+        memory = directory / "replay_buffer.pkl"
+        inside = not memory.exists()  # as checkpoints before 9b803c7 keep it, in capql.tar
+        self._agent.load(str(directory / "capql.tar"), load_replay_buffer=inside)
+        if not inside:
+            with memory.open("rb") as file:
+                self._agent.replay_buffer = pickle.load(file)
+        if len(self._agent.replay_buffer) == 0 and int(state["global_step"]) > 0:  # load() keeps a missing one empty
+            raise FileNotFoundError(f"{directory} holds CAPQL's networks but no replay memory ({memory.name})")
         grow_capql_memory(self._agent.replay_buffer, size)
         self._agent.global_step = int(state["global_step"])
         self._agent.num_episodes = int(state["num_episodes"])
