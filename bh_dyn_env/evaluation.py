@@ -28,6 +28,7 @@ import re
 import statistics
 import tempfile
 import warnings
+import zipfile
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -591,7 +592,7 @@ def _load_capql(path: str, env: gym.Env, env_id: str) -> Any:
         raise ValueError(f"{path} is not a CAPQL checkpoint: its policy {' and '.join(differences)}")
     try:
         agent.policy.load_state_dict(tensors)
-    except RuntimeError as error:  # the sizes: the output layers' follow the action space it was trained on
+    except RuntimeError as error:  # sizes: the output layers' follow the action space it was trained on
         raise ValueError(
             f"{path} holds a CAPQL policy for other spaces than {env_id!r}'s: was it trained on another "
             f"environment, or with other env_kwargs? {error}"
@@ -606,12 +607,14 @@ def _policy_tensors(path: str) -> dict[str, Any]:
     import torch
 
     not_checkpoint = f"{path} is not a CAPQL checkpoint (the .tar of morl-baselines' CAPQL.save)"
+    if not zipfile.is_zipfile(path):  # torch.save's archive, which memory-mapping needs
+        raise ValueError(f"{not_checkpoint}: it is no archive of torch.save")
     try:
         checkpoint = torch.load(path, map_location="cpu", weights_only=True, mmap=True)
     except pickle.UnpicklingError as error:
         # torch's words for an object it would have to unpickle: "Unsupported global" (2.4 on), "class" (2.3)
         if not re.search(r"Unsupported (global|class)", str(error)):
-            detail = str(error).rpartition("WeightsUnpickler error:")[2].strip()
+            detail = str(error).rpartition("WeightsUnpickler error:")[2].strip().split("\n")[0]
             raise ValueError(f"{not_checkpoint}: torch cannot read it ({detail})") from error
         raise ValueError(
             f"{path} holds Python objects beside its tensors, such as the replay memory CAPQL.save keeps "

@@ -815,7 +815,8 @@ def test_evaluation_command_names_a_file_that_is_no_capql_checkpoint(tmp_path, c
             evaluation_main(["--policy", str(tmp_path / name), *options, "--seeds", "1", "--max-steps", "5"])
         errors[name] = " ".join(capsys.readouterr().err.split())
         assert stopped.value.code == 2 and f"{tmp_path / name} is not a CAPQL checkpoint" in errors[name], name
-    assert "torch cannot read it" in errors["truncated.tar"] and "holds no policy network" in errors["tensor.tar"]
+    assert "it is no archive of torch.save" in errors["truncated.tar"] and "torch cannot read it" in errors["sac.zip"]
+    assert "holds no policy network" in errors["tensor.tar"]
     assert "its policy lacks [" in errors["missing.tar"] and "'latent_pi.0.bias'" in errors["missing.tar"]
     assert "'latent_pi.0.weight'" not in errors["missing.tar"] and "which CAPQL's has not" not in errors["missing.tar"]
     assert "(0, 458)] do not chain" in errors["no_width.tar"]
