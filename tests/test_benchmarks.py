@@ -294,16 +294,22 @@ def test_grown_replay_buffers_keep_every_transition_in_order(added):
     assert buffer.observations[len(kept), 0, 0] == 99 and memory.buffer[len(kept)][0][0] == 99  # appended after
 
 
-def test_capql_resumed_with_more_chunks_gets_the_larger_memory(tmp_path):
-    """CAPQL's checkpoint, loaded into a run of three times the budget, keeps its transitions and the new cap."""
+def smoke_capql_arm(tmp_path: Path):
+    """Exp. 4's smoke-preset CAPQL arm and an env of it."""
     module = load_script("exp4_sac_vs_capql")
     from harness.config import parse
     from harness.envs import make_env
-    from harness.trainers import CAPQLTrainer
 
     args = parse(module.Args, module.PRESETS, ["--preset", "smoke", "--seeds", "0", "--arms", "capql"])
     arm = module.build(args, tmp_path / "experiment", 1).arm("capql")
-    env, ref_point = make_env(arm), np.zeros(3)
+    return arm, make_env(arm)
+
+
+def test_capql_resumed_with_more_chunks_gets_the_larger_memory(tmp_path):
+    """CAPQL's checkpoint, loaded into a run of three times the budget, keeps its transitions and the new cap."""
+    (arm, env), ref_point = smoke_capql_arm(tmp_path), np.zeros(3)
+    from harness.trainers import CAPQLTrainer  # the harness is importable once a script is loaded
+
     small = CAPQLTrainer(arm, env, 0, lambda *_: None, 150, ref_point)
     for k in range(3):
         small.model.replay_buffer.push(np.full(2, k), [0.0], [1.0], [k], np.zeros(2), False)
@@ -319,14 +325,9 @@ def test_capql_checkpoints_of_the_earlier_layout_resume(tmp_path):
     """A checkpoint from before the replay memory had a file of its own (inside capql.tar, as CAPQL.save keeps
     it by default) resumes with its transitions; one with neither is refused by name, where CAPQL's load kept
     an empty memory."""
-    module = load_script("exp4_sac_vs_capql")
-    from harness.config import parse
-    from harness.envs import make_env
+    arm, env = smoke_capql_arm(tmp_path)
     from harness.trainers import CAPQLTrainer
 
-    args = parse(module.Args, module.PRESETS, ["--preset", "smoke", "--seeds", "0", "--arms", "capql"])
-    arm = module.build(args, tmp_path / "experiment", 1).arm("capql")
-    env = make_env(arm)
     earlier = CAPQLTrainer(arm, env, 0, lambda *_: None, 150, np.zeros(3))
     for k in range(3):
         earlier.model.replay_buffer.push(np.full(2, k), [0.0], [1.0], [k], np.zeros(2), False)
