@@ -452,10 +452,12 @@ def check_policy(policy: Any, env: gym.Env, env_id: str) -> None:
         expected = getattr(policy, name, None)
         given = getattr(env, name)
         if isinstance(expected, gym.spaces.Box) and expected.shape != given.shape:
-            raise ValueError(
-                f"the policy's {name} has shape {expected.shape}, {env_id!r}'s {given.shape}: "
-                "was it trained on another environment, or with other env_kwargs?"
-            )
+            raise _trained_elsewhere(f"the policy's {name} has shape {expected.shape}, {env_id!r}'s {given.shape}")
+
+
+def _trained_elsewhere(problem: str) -> ValueError:
+    """The error for a policy whose shapes are not the env's, which says the likely cause."""
+    return ValueError(f"{problem}: was it trained on another environment, or with other env_kwargs?")
 
 
 def _checked_weights(weights: Any, dim: int | None, name: str = "weights") -> np.ndarray:
@@ -593,10 +595,7 @@ def _load_capql(path: str, env: gym.Env, env_id: str) -> Any:
     try:
         agent.policy.load_state_dict(tensors)
     except RuntimeError as error:  # sizes: the output layers' follow the action space it was trained on
-        raise ValueError(
-            f"{path} holds a CAPQL policy for other spaces than {env_id!r}'s: was it trained on another "
-            f"environment, or with other env_kwargs? {error}"
-        ) from error
+        raise _trained_elsewhere(f"{path} holds a CAPQL policy for other spaces than {env_id!r}'s ({error})") from error
     return agent
 
 
@@ -643,10 +642,9 @@ def _hidden_widths(tensors: Mapping[str, Any], inputs: int, path: str, env_id: s
     if not layers:
         raise ValueError(f"{path} is not a CAPQL checkpoint: its policy has no hidden layers (latent_pi)")
     if layers[0].shape[1] != inputs:
-        raise ValueError(
+        raise _trained_elsewhere(
             f"{path} holds a CAPQL policy for other spaces than {env_id!r}'s: its first layer takes "
-            f"{layers[0].shape[1]} inputs, {env_id!r}'s observation and weights are {inputs}: was it trained on "
-            "another environment, or with other env_kwargs?"
+            f"{layers[0].shape[1]} inputs, {env_id!r}'s observation and weights are {inputs}"
         )
     widths = [w.shape[0] for w in layers]
     if min(widths) < 1 or [w.shape[1] for w in layers[1:]] != widths[:-1]:
