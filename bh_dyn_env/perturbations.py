@@ -177,7 +177,10 @@ class FrictionScale(_ModelScale):
 
     Args:
         env: A MuJoCo environment, not already wrapped in ``FrictionScale``.
-        scale: Friction factor, or a ``(low, high)`` range sampled at each reset.
+        scale: Friction factor, or a ``(low, high)`` range sampled at each reset. No geom's friction
+            may exceed ``mujoco.mjMAXVAL`` (1e10), the size from which MuJoCo counts a value as
+            diverged: far above it (about 1e154) its contact arithmetic overflows and every state
+            turns NaN.
 
     Example:
         >>> import gymnasium as gym
@@ -190,6 +193,11 @@ class FrictionScale(_ModelScale):
     def __init__(self, env: gym.Env, scale: Scale = (0.5, 1.5)):
         super().__init__(env, scale)
         self._nominal = env.unwrapped.model.geom_friction[:, 0].copy()
+        largest_scale = self._scale[1] if isinstance(self._scale, tuple) else self._scale
+        highest = self._nominal.max(initial=0.0) * largest_scale
+        if highest > mujoco.mjMAXVAL:
+            limit = f"MuJoCo's limit mjMAXVAL ({mujoco.mjMAXVAL:g})"
+            raise ValueError(f"scale {scale!r} gives a friction of {highest:.3g}, above {limit}")
 
     def _apply(self) -> None:
         self.env.unwrapped.model.geom_friction[:, 0] = self._nominal * self._sample(self._scale)

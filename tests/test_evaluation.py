@@ -167,6 +167,20 @@ def test_friction_and_mass_scale_model_fields():
         np.testing.assert_allclose(inertia_ratio, np.repeat(ratio[:, None], 3, axis=1))  # each link as its mass
 
 
+def test_friction_scale_at_its_limit_simulates():
+    """The largest friction FrictionScale accepts (mujoco.mjMAXVAL) keeps the simulation finite, so the limit
+    refuses only frictions that break it."""
+    nominal = gym.make("bh-dyn-v0").unwrapped.model.geom_friction[:, 0].max()
+    env = FrictionScale(gym.make("bh-dyn-v0", terminate_when_unhealthy=False), scale=mujoco.mjMAXVAL / nominal)
+    observation, _ = env.reset(seed=0)
+    env.action_space.seed(0)
+    assert env.unwrapped.model.geom_friction[:, 0].max() == pytest.approx(mujoco.mjMAXVAL)
+    for _ in range(30):
+        observation, reward, *_ = env.step(env.action_space.sample())
+        assert np.isfinite(observation).all() and np.isfinite(reward)
+    assert not env.unwrapped.diverged
+
+
 def test_observation_noise_statistics():
     """Observation noise has the requested standard deviation."""
     env = ObservationNoise(gym.make("bh-dyn-v0", terminate_when_unhealthy=False), sigma=0.1)
@@ -362,6 +376,12 @@ ROUGH_SCENE = {"xml_file": "scene_rough.xml"}
         (lambda: FrictionScale(gym.make("bh-dyn-v0"), scale=(1.0,)), SCALE + "(1.0,)"),
         (lambda: FrictionScale(gym.make("bh-dyn-v0"), scale=(1.5, 0.5)), "with low <= high, got (1.5, 0.5)"),
         (lambda: MassScale(gym.make("bh-dyn-v0"), scale=0.0), SCALE + "0.0"),
+        # A friction of about 1e155 turned the first observation NaN.
+        (lambda: FrictionScale(gym.make("bh-dyn-v0"), scale=1e200), "scale 1e+200 gives a friction of 9e+199, above"),
+        (
+            lambda: FrictionScale(gym.make("bh-dyn-v0"), scale=(0.5, 2e10)),
+            "gives a friction of 1.8e+10, above MuJoCo's",
+        ),
         (lambda: Push(gym.make("bh-dyn-v0"), speed=None), "speed must be a non-negative number, got None"),
         (lambda: FrictionScale(gym.make("bh-dyn-v0"), scale="ab"), SCALE + "'ab'"),
         (lambda: MassScale(gym.make("bh-dyn-v0"), scale=(0.9, "1.1")), SCALE + "(0.9, '1.1')"),
