@@ -731,6 +731,17 @@ def test_depth_and_rgbd_render(env_id):
         env.close()
 
 
+@pytest.mark.parametrize("env_id", [env_id for env_id in ENV_IDS if env_id not in MO_IDS])
+def test_render_larger_than_the_driver_allows_names_the_size(env_id):
+    """A frame wider than any OpenGL driver's framebuffer raises a ValueError naming width and height at the
+    first frame, where the driver's limit is first known (MuJoCo raised a FatalError about its framebuffer)."""
+    env = gym.make(env_id, render_mode="rgb_array", width=100_000, height=48)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="width=100000 and height=48 are larger than an offscreen frame"):
+        env.render()
+    env.close()
+
+
 def test_camera_settings_mujoco_takes_are_taken():
     """Every camera config MjvCamera takes renders: Gymnasium's default None, MuJoCo's camera-type enum, a bool,
     a list for a vector."""

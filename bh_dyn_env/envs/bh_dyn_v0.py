@@ -221,7 +221,8 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
 
     Rendering follows Gymnasium's MuJoCo environments (`render_mode` in `"human"`,
     `"rgb_array"`, `"depth_array"`, `"rgbd_tuple"`; `width`, `height`, `camera_id`,
-    `camera_name`). By default the model's `track` camera follows the robot from its right.
+    `camera_name`). By default the model's `track` camera follows the robot from its right. A
+    frame larger than the OpenGL driver can render raises a `ValueError` at the first `render`.
 
     ## Version History
     * v0: Initial release. Differs from the paper's public code by design: the robustness
@@ -527,6 +528,18 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
 
     def _get_reset_info(self) -> dict:
         return self._get_info(self._measured)
+
+    def render(self):
+        try:
+            return super().render()
+        except mujoco.FatalError as error:
+            # The GL driver's size limit is known only once its context exists, at the first frame.
+            if "framebuffer" not in str(error):
+                raise
+            raise ValueError(
+                f"width={self.width} and height={self.height} are larger than an offscreen frame this OpenGL driver "
+                f"can render ({error})"
+            ) from error
 
 
 def _check_render_arguments(kwargs: dict, camera_config: object, render_modes: list[str]) -> None:
