@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 import struct
 import zipfile
 from pathlib import Path
@@ -297,6 +298,42 @@ def test_bad_ik_settings_raise(bh_model, setting, message):
 
     with pytest.raises(ValueError, match=message):
         WholeBodyIK(bh_model, robot.BIPED_SPEC, **setting)
+
+
+@pytest.mark.parametrize(
+    "argument, value, message",
+    [
+        ("qpos", np.zeros(5), "qpos must be a finite array of shape ({nq},), got shape (5,)"),
+        ("com", [0.0, 0.0, float("nan")], "com must be a finite array of shape (3,)"),
+        ("feet", np.zeros(3), "feet must be a finite array of shape (2, 3), got shape (3,)"),
+        ("feet_quat", "flat", "feet_quat must be a finite array of shape (2, 4), got 'flat'"),
+        ("feet_quat", np.zeros((2, 4)), "feet_quat must hold non-zero quaternions"),
+    ],
+)
+def test_bad_ik_targets_raise(bh_model, argument, value, message):
+    """A posture or target of another shape, not finite or a zero quaternion is named (a NaN target gave a NaN
+    posture without a word)."""
+    from bh_dyn_env.reference.ik import WholeBodyIK
+
+    ik, home = WholeBodyIK(bh_model, robot.BIPED_SPEC), home_qpos(bh_model, robot.BIPED_SPEC)
+    com, feet, quats = ik.frame_poses(home)
+    arguments = {"qpos": home, "com": com, "feet": feet, "feet_quat": quats, argument: value}
+    with pytest.raises(ValueError, match=re.escape(message.format(nq=bh_model.nq))):
+        ik.solve(**arguments)
+
+
+def test_ik_target_quaternions_of_any_norm(bh_model):
+    """Target orientations are quaternions up to their norm, as in MuJoCo: a scaled one solves to the same
+    posture, and the caller's array is left as it was."""
+    from bh_dyn_env.reference.ik import WholeBodyIK
+
+    ik, home = WholeBodyIK(bh_model, robot.BIPED_SPEC), home_qpos(bh_model, robot.BIPED_SPEC)
+    posture = home.copy()
+    posture[ik.joint_qpos] += 0.05
+    com, feet, quats = ik.frame_poses(posture)
+    scaled = 3.0 * quats
+    np.testing.assert_allclose(ik.solve(home, com, feet, scaled)[0], ik.solve(home, com, feet, quats)[0], atol=1e-9)
+    np.testing.assert_array_equal(scaled, 3.0 * quats)
 
 
 def with_invalid_deflate(path: Path, member: str) -> bytes:

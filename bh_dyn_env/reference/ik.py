@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from bh_dyn_env._checks import is_finite_number, is_integer
+from bh_dyn_env._checks import finite_array, is_finite_number, is_integer
 
 __all__ = ["BipedSpec", "IKError", "WholeBodyIK"]
 
@@ -215,7 +215,7 @@ class WholeBodyIK:
 
     def frame_poses(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """CoM, foot positions ``(2, 3)`` and foot orientations ``(2, 4)`` of a posture."""
-        self._kinematics(qpos)
+        self._kinematics(finite_array("qpos", qpos, (self.model.nq,)))
         positions = np.empty((2, 3))
         quats = np.empty((2, 4))
         for i, frame in enumerate(self.feet):
@@ -266,10 +266,26 @@ class WholeBodyIK:
         Iterates until a step falls below ``tolerance`` (the orientation residual need not
         vanish) or ``max_iterations`` is reached.
 
+        Args:
+            qpos: Initial posture, ``(nq,)``.
+            com: Target of the whole-body CoM, ``(3,)``.
+            feet: Targets of the foot frames (right, left), ``(2, 3)``.
+            feet_quat: Target orientations of the foot frames as quaternions ``(2, 4)`` of any
+                non-zero norm (MuJoCo's quaternion difference does not depend on it).
+
         Returns:
             The posture and the norm of its position residual (CoM and both feet, m).
+
+        Raises:
+            ValueError: Naming the argument, if one is not finite, has another shape, or a
+                target quaternion is zero.
         """
-        q = np.array(qpos, dtype=float)
+        q = finite_array("qpos", qpos, (self.model.nq,))
+        com = finite_array("com", com, (3,))
+        feet = finite_array("feet", feet, (2, 3))
+        feet_quat = finite_array("feet_quat", feet_quat, (2, 4))
+        if not np.linalg.norm(feet_quat, axis=1).all():  # a zero one would count every orientation as reached
+            raise ValueError(f"feet_quat must hold non-zero quaternions, got {feet_quat.tolist()}")
         for _ in range(self.max_iterations):
             self._kinematics(q)
             self._linearize(com, feet, feet_quat)
