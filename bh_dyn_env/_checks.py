@@ -44,9 +44,17 @@ def real_pair(value: object) -> tuple[float, float] | None:
     return (first, second) if numeric else None
 
 
+def refuse_masked(name: str, value: object) -> None:
+    """A ValueError naming ``name`` if ``value`` is a masked array with masked entries: NumPy's conversions
+    drop the mask and would take the hidden values as given."""
+    if np.ma.is_masked(value):
+        raise ValueError(f"{name} has masked entries, got {value!r}")
+
+
 def checked_action(action: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
     """``action`` as an array of finite real numbers of ``shape``, or a ValueError saying what is wrong with it."""
     if type(action) is not np.ndarray:
+        refuse_masked("action", action)
         action = np.asarray(action)
     if action.dtype.kind not in "fiub":  # strings, objects and complex numbers are not actions
         raise ValueError(f"action must hold real numbers, got dtype {action.dtype}")
@@ -69,6 +77,7 @@ def mujoco_base(env: object, needed_by: str) -> object:
 
 def finite_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
     """``value`` as a new float array of exactly ``shape`` with finite entries, or a ValueError naming ``name``."""
+    refuse_masked(name, value)
     try:
         array = np.array(value, dtype=float)
     except (TypeError, ValueError) as error:
@@ -85,8 +94,9 @@ def nonnegative_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> np
 
     Raises:
         ValueError: Naming ``name``, if ``value`` is not numeric (a string or bool), does not broadcast to
-            ``shape``, or has an entry that is negative or not finite.
+            ``shape``, or has an entry that is negative, not finite or masked.
     """
+    refuse_masked(name, value)
     try:
         given = np.asarray(value)
         if given.dtype.kind not in "fiu":  # NumPy would turn "0.1" into 0.1 and True into 1.0

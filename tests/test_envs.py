@@ -387,9 +387,12 @@ def test_observation_keywords():
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
-@pytest.mark.parametrize("case", ["one short", "batched", "nan", "inf", "strings", "nones", "complex", "none"])
+@pytest.mark.parametrize(
+    "case", ["one short", "batched", "nan", "inf", "strings", "nones", "complex", "none", "masked"]
+)
 def test_bad_action_raises(env_id, case):
-    """Actions of the wrong shape, with NaN/inf or not of real numbers raise a ValueError saying so."""
+    """Actions of the wrong shape, with NaN/inf, not of real numbers or with masked entries (NumPy drops the
+    mask) raise a ValueError saying so."""
     n = FACTS[env_id].action_size
     action, message = {
         "one short": (np.zeros(n - 1, dtype=np.float32), "shape"),
@@ -400,6 +403,7 @@ def test_bad_action_raises(env_id, case):
         "nones": ([None] * n, "real numbers"),
         "complex": (np.zeros(n, dtype=complex), "real numbers"),
         "none": (None, "real numbers"),
+        "masked": (np.ma.array(np.zeros(n), mask=np.arange(n) == 0), "action has masked entries"),
     }[case]
     env = make(env_id)
     env.reset(seed=0)

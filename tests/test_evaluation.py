@@ -388,6 +388,10 @@ ROUGH_SCENE = {"xml_file": "scene_rough.xml"}
         (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma=-0.1), "sigma must be finite and non-negative"),
         (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma="loud"), SIGMA + "'loud'"),
         (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma=[0.1, 0.2]), SIGMA + "[0.1, 0.2]"),
+        (
+            lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma=np.ma.masked_equal([0.1, 0.0], 0.0)),
+            "sigma has masked",
+        ),
         (lambda: RoughTerrain(gym.make("bh-dyn-v0")), "make the env with xml_file='scene_rough.xml'"),
         (lambda: RoughTerrain(gym.make("bh-dyn-v0", **ROUGH_SCENE), height=0.5), "height must be in [0, 0.1]"),
         # Finer than the height field's samples: the bump grid asked for hundreds of TiB.

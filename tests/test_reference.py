@@ -308,6 +308,7 @@ def test_bad_ik_settings_raise(bh_model, setting, message):
         ("feet", np.zeros(3), "feet must be a finite array of shape (2, 3), got shape (3,)"),
         ("feet_quat", "flat", "feet_quat must be a finite array of shape (2, 4), got 'flat'"),
         ("feet_quat", np.zeros((2, 4)), "feet_quat must hold non-zero quaternions"),
+        ("com", np.ma.masked_greater([0.0, 0.0, 9.0], 1.0), "com has masked entries"),
     ],
 )
 def test_bad_ik_targets_raise(bh_model, argument, value, message):

@@ -220,6 +220,8 @@ def test_wrong_action_is_named():
         env.step(np.zeros(3, dtype=np.float32))
     with pytest.raises(ValueError, match="real numbers"):
         env.step(["0.5"] * env.action_space.shape[0])
+    with pytest.raises(ValueError, match="action has masked entries"):
+        env.step(np.ma.masked_invalid([0.5, np.nan, 0.5, 0.5]))
 
 
 def test_matrix_actions_pass_the_finiteness_check():
