@@ -467,8 +467,10 @@ def _checked_weights(weights: Any, dim: int | None, name: str = "weights") -> np
     They are checked as the float32 numbers the agent is given: 1e39 would reach it as inf, and 1e-46 as 0.
     """
     count = "one or more" if dim is None else str(dim)
-    try:  # any array-like (a list, a NumPy array, a tensor), not a string or mapping NumPy would wrap
-        given = None if isinstance(weights, str | bytes | Mapping) else np.asarray(weights)
+    # Any array-like (a list, a NumPy array, a tensor), not a string or mapping NumPy would wrap, nor a masked
+    # array whose mask NumPy would drop.
+    try:
+        given = None if isinstance(weights, str | bytes | Mapping) or np.ma.is_masked(weights) else np.asarray(weights)
     except (TypeError, ValueError):
         given = None
     w = None

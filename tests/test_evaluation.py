@@ -636,12 +636,12 @@ class WeightedAgent:
 @pytest.mark.parametrize(
     "weights",
     [[np.nan] * 3, [1.0], [-1.0, 0.0, 2.0], [0.0, 0.0, 0.0], 1.0, "abc", [True, False, False], [[0.5, 0.5, 0.0]],
-     [1e39, 1.0, 1.0], [1e-46] * 3],
+     [1e39, 1.0, 1.0], [1e-46] * 3, np.ma.masked_equal([1.0, 0.0, 2.0], 2.0)],
 )  # fmt: skip
 def test_evaluate_refuses_weights_the_agent_cannot_use(weights):
     """Weights must be one finite non-negative number per objective, not all zero, as the float32 numbers the
     agent is given: they reached the agent as given before (a NaN, a wrong length, a scalar, 1e39 as inf, 1e-46
-    as 0), or failed in NumPy without naming weights."""
+    as 0, a masked entry as its hidden value), or failed in NumPy without naming weights."""
     agent = WeightedAgent()
     with pytest.raises(ValueError, match="weights must be 3 finite non-negative numbers, not all zero"):
         evaluate(agent, env_id="mo-bh-dyn-v0", weights=weights, conditions=default_conditions()[:1], max_steps=5)
