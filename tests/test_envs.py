@@ -765,7 +765,8 @@ def test_camera_settings_mujoco_takes_are_taken():
 
 def test_rgb_render_follows_robot():
     """rgb_array renders frames, by default from the model's track camera, which keeps its offset to the
-    robot's CoM."""
+    robot's CoM; camera_name or camera_id given as None, their defaults in Gymnasium, keep it (the free camera
+    rendered)."""
     import mujoco
 
     env = gym.make("bh-dyn-v0", render_mode="rgb_array", width=64, height=48)
@@ -775,6 +776,11 @@ def test_rgb_render_follows_robot():
     base = env.unwrapped
     camera = base.model.camera("track").id
     assert base.mujoco_renderer.camera_id == camera
+    for unnamed in ({"camera_name": None}, {"camera_id": None}, {"camera_name": None, "camera_id": None}):
+        same = gym.make("bh-dyn-v0", render_mode="rgb_array", width=64, height=48, **unnamed)  # Gymnasium's defaults
+        same.reset(seed=0)
+        np.testing.assert_array_equal(same.render(), frame, err_msg=str(unnamed))
+        same.close()
     offset = base.data.cam_xpos[camera] - base.data.subtree_com[1]
     base.data.qpos[1] += 2.0
     mujoco.mj_forward(base.model, base.data)

@@ -330,7 +330,8 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         self._include_gait_phase_in_observation = include_gait_phase_in_observation
 
         _check_render_arguments(kwargs, default_camera_config, self.metadata["render_modes"])
-        cameras = {key: kwargs[key] for key in ("camera_id", "camera_name") if key in kwargs}
+        # None, Gymnasium's default, names no camera: given explicitly it means the same.
+        cameras = {key: kwargs[key] for key in ("camera_id", "camera_name") if kwargs.get(key) is not None}
         if not cameras:
             kwargs["camera_name"] = "track"  # Gymnasium's default free camera would not follow
         MujocoEnv.__init__(
