@@ -127,12 +127,13 @@ def as_policy(policy: Any, weights: Sequence[float] | None = None) -> Policy:
     Args:
         policy: An object with SB3's ``predict`` (used deterministically), an object with
             morl-baselines' ``eval(obs, w)`` (needs ``weights``), or a callable.
-        weights: Preference weights for a multi-objective agent.
+        weights: Preference weights for a multi-objective agent: one finite non-negative number
+            per objective (``policy.reward_dim`` where it has one), not all zero.
     """
     if weights is not None:
         if not hasattr(policy, "eval"):
             raise ValueError("weights were given, but the policy has no morl-baselines eval(obs, w) method")
-        w = np.asarray(weights, dtype=np.float32)
+        w = _checked_weights(weights, getattr(policy, "reward_dim", None))
         return lambda obs: policy.eval(obs, w)
     if hasattr(policy, "predict"):
         return lambda obs: policy.predict(obs, deterministic=True)[0]
@@ -429,15 +430,16 @@ def evaluate(
 def _condition_env(env_id: str, condition: Condition, env_kwargs: Mapping[str, Any], max_steps: int) -> gym.Env:
     """The env of one condition, wrapped, or a ValueError naming the condition that cannot be run on ``env_id``."""
     kwargs = {**env_kwargs, **condition.env_kwargs}
-    env = None
+    made = None
     try:
-        env = gym.make(env_id, max_episode_steps=max_steps, disable_env_checker=True, **kwargs)
-        require_measurable(env, env_id)
-        if condition.wrap is not None:
-            env = condition.wrap(env)
+        made = gym.make(env_id, max_episode_steps=max_steps, disable_env_checker=True, **kwargs)
+        require_measurable(made, env_id)
+        env = made if condition.wrap is None else condition.wrap(made)
+        if not isinstance(env, gym.Env):
+            raise ValueError(f"its wrap returned {env!r}, not an environment")
     except (gym.error.Error, TypeError, ValueError) as error:
-        if env is not None:
-            env.close()
+        if made is not None:
+            made.close()
         raise ValueError(f"condition {condition.name!r} cannot run on {env_id!r} with {kwargs}: {error}") from error
     return env
 
@@ -501,16 +503,20 @@ def check_setup(conditions: Sequence[Condition], env_kwargs: Mapping[str, Any]) 
     """Refuse conditions and keywords that :func:`evaluate` would run wrongly, before any episode.
 
     Raises:
-        ValueError: If there is no condition, two share a name, a keyword sets the episode
-            limit or turns termination off, or a condition's keyword would replace a different
-            value of ``env_kwargs`` (the rough ground's ``xml_file``).
+        ValueError: If there is no condition, one has a name or description that is no string
+            (the name must not be empty), or keywords that are no mapping, two share a name, a
+            keyword sets the episode limit or turns termination off, or a condition's keyword
+            would replace a different value of ``env_kwargs`` (the rough ground's ``xml_file``).
     """
-    if not isinstance(env_kwargs, Mapping):
-        raise ValueError(f"env_kwargs must be a mapping of keyword arguments, got {env_kwargs!r}")
     _check_env_kwargs("env_kwargs", env_kwargs)
     if not conditions or not all(isinstance(c, Condition) for c in conditions):
         raise ValueError(f"conditions must be one or more Condition, got {conditions!r}")
     for condition in conditions:
+        # The report is written after every episode has run: a name it cannot print would lose them.
+        if not (isinstance(condition.name, str) and condition.name and isinstance(condition.description, str)):
+            raise ValueError(
+                f"a condition's name must be a non-empty string and its description a string, got {condition!r}"
+            )
         _check_env_kwargs(f"condition {condition.name!r}'s env_kwargs", condition.env_kwargs)
         clashes = sorted(k for k, v in condition.env_kwargs.items() if k in env_kwargs and env_kwargs[k] != v)
         if clashes:
@@ -544,7 +550,10 @@ def _checked_seeds(seeds: Iterable[int]) -> tuple[int, ...]:
 
 
 def _check_env_kwargs(name: str, kwargs: Mapping[str, Any]) -> None:
-    """Refuse values for OWN_ENV_KWARGS other than evaluate()'s: its episode limit and termination measure survival."""
+    """Refuse keywords that are no mapping, and values for OWN_ENV_KWARGS other than evaluate()'s: its episode
+    limit and termination measure survival."""
+    if not isinstance(kwargs, Mapping):
+        raise ValueError(f"{name} must be a mapping of keyword arguments, got {kwargs!r}")
     if "max_episode_steps" in kwargs:
         raise ValueError(f"{name} must not set max_episode_steps: max_steps is the episode limit")
     if not kwargs.get("terminate_when_unhealthy", True):

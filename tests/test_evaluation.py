@@ -556,6 +556,9 @@ def test_policy_adapters():
     assert as_policy(lambda o: np.zeros(14))(obs).shape == (14,)
     with pytest.raises(ValueError, match="weights"):
         as_policy(lambda o: o, weights=[1, 0, 0])
+    for weights in ([np.nan, 1.0, 0.0], "abc", [1.0, 0.0]):  # reached the agent, or failed in NumPy unnamed
+        with pytest.raises(ValueError, match="weights must be 3 finite non-negative numbers"):
+            as_policy(agent, weights=weights)
 
 
 def test_conditions_for_other_bipeds_skip_the_bh_rough_scene():
@@ -603,6 +606,12 @@ def test_evaluate_argument_errors():
         ({"weights": (1.0, 0.0, 0.0)}, "takes none"),  # a baseline ignored them
         # The rough condition's scene replaced the caller's model without a word.
         ({"env_kwargs": {"xml_file": "scene.xml"}}, "condition 'rough_0.03' sets xml_file"),
+        # These failed only once every episode had run (printing the report), deep inside contextlib, or never.
+        ({"conditions": [Condition(3, "")]}, "a condition's name must be a non-empty string"),
+        ({"conditions": [Condition("", "")]}, "a condition's name must be a non-empty string"),
+        ({"conditions": [Condition("a", None)]}, "and its description a string"),
+        ({"conditions": [Condition("a", "", env_kwargs=[("frame_skip", 5)])]}, "condition 'a''s env_kwargs must be a"),
+        ({"conditions": [Condition("push", "", wrap=lambda env: None)]}, "its wrap returned None, not an environment"),
     ],
 )
 def test_evaluate_refuses_what_it_would_silently_change(arguments, message):
