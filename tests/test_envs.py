@@ -511,6 +511,26 @@ def test_healthy_reward_only_while_healthy():
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
+def test_a_healthy_range_that_leaves_out_the_home_or_the_reference_is_warned_about(env_id):
+    """A range without the home posture's root height (every episode ends at once), or, with the robustness
+    term on, without all of the reference's (a policy tracking it ends), warns at construction; the card's
+    default range, and the reference's own range widened by a millimetre, do not."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env = make(env_id)
+        heights = env.unwrapped.reference.qpos[:, 2]
+        home = env.unwrapped.init_qpos[2]
+        make(env_id, healthy_z_range=(heights.min() - 1e-3, heights.max() + 1e-3))
+        make(env_id, healthy_z_range=(heights.min() + 1e-3, home + 1.0), use_reference=False)
+    assert heights.min() < home - 0.05  # the gait lowers the root: the two checks differ
+    with pytest.warns(UserWarning, match=r"leaves out the \w+'s height in the home posture"):
+        make(env_id, healthy_z_range=(home + 0.5, home + 1.0))
+    with pytest.warns(UserWarning, match=r"leaves out \w+ heights of the reference gait .*: tracking it makes"):
+        make(env_id, healthy_z_range=(heights.min() + 1e-3, home + 1.0))
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.filterwarnings("ignore:healthy_z_range")  # ranges at the height reached leave out the reference's
 def test_a_waist_height_on_a_bound_of_the_healthy_range_is_unhealthy(env_id):
     """The range is open, as Gymnasium's Humanoid's: a seeded step replayed with a bound set to the height it
     reaches ends the episode; the range widened by one float past that height keeps it healthy."""

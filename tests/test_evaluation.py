@@ -903,7 +903,8 @@ def test_evaluation_command_env_kwargs(tmp_path, capsys):
         "--overwrite",
     ]
     assert evaluation_main(common).conditions[0].summary()["survival_rate"] == 1.0
-    report = evaluation_main([*common, "--env-kwargs", '{"healthy_z_range": [2.0, 3.0]}'])
+    with pytest.warns(UserWarning, match="healthy_z_range"):  # the env says why the robot never survives
+        report = evaluation_main([*common, "--env-kwargs", '{"healthy_z_range": [2.0, 3.0]}'])
     assert report.conditions[0].summary()["survival_rate"] == 0.0
     for bad, problem in (("{use_reference: false}", "not JSON"), ("[1, 2]", "must be a JSON object")):
         with pytest.raises(SystemExit) as stopped:

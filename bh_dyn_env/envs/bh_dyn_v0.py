@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+import warnings
 from pathlib import Path
 from typing import Literal
 
@@ -185,7 +186,8 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     #### Termination
     When the robot is unhealthy, if `terminate_when_unhealthy` is `True` (default): the waist
     height leaves `healthy_z_range` (default $(0.8, 1.5)$ m), or MuJoCo reset a diverged
-    simulation.
+    simulation. A range that leaves out the home posture's waist height, or (with the
+    robustness term on) part of the reference's, is warned about at construction.
 
     #### Truncation
     After 3000 steps (30 s) through `max_episode_steps` of the registration. The reference
@@ -376,6 +378,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         self._tracker = ReferenceTracker(model, self.data, self.biped_spec, self.tracked_joints, self.gait, self._dt)
         self.reference = self._tracker.reference
         self._step_index = 0
+        self._warn_if_unhealthy_by_design()
 
         self._obs_views = self._observation_views()
         # Each MjData attribute access builds a new array; these views are bound once (MjData's
@@ -412,6 +415,26 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         unhealthy from then on, even when the reset posture stands.
         """
         return self._min_z < self._qpos[2] < self._max_z and not self.diverged
+
+    def _warn_if_unhealthy_by_design(self) -> None:
+        """Warn when ``healthy_z_range`` leaves out the home posture or, with the robustness term on, the
+        reference gait: every episode, or a policy that tracks the reference, would end at once. A warning,
+        not an error, as a test of termination may want exactly that."""
+        low, high, root = self._min_z, self._max_z, self.biped_spec.root_body
+        home = float(self.init_qpos[2])
+        heights = self.reference.qpos[:, 2]
+        if not low < home < high:
+            warnings.warn(
+                f"healthy_z_range ({low}, {high}) leaves out the {root}'s height in the home posture, {home:.3f} m: "
+                "the robot is unhealthy from its first step",
+                stacklevel=3,
+            )
+        elif self._use_reference and not (low < heights.min() and heights.max() < high):
+            warnings.warn(
+                f"healthy_z_range ({low}, {high}) leaves out {root} heights of the reference gait "
+                f"({heights.min():.3f} to {heights.max():.3f} m): tracking it makes the robot unhealthy",
+                stacklevel=3,
+            )
 
     @property
     def diverged(self) -> bool:

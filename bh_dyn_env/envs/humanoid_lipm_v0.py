@@ -130,7 +130,9 @@ class HumanoidLIPMEnv(BHDynEnv):
     #### Termination
     When the humanoid is unhealthy, if `terminate_when_unhealthy` is `True` (default): the
     torso height leaves `healthy_z_range` (default $(1.0, 2.0)$ m, as in `Humanoid-v5`), or
-    MuJoCo reset a diverged simulation.
+    MuJoCo reset a diverged simulation. A range that leaves out the home posture's torso
+    height, or (with the robustness term on) part of the reference's, is warned about at
+    construction.
 
     #### Truncation
     After 1000 steps (15 s), as `Humanoid-v5`, through `max_episode_steps` of the
