@@ -8,6 +8,7 @@ import struct
 import zipfile
 from pathlib import Path
 
+import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
@@ -428,9 +429,20 @@ def test_a_damaged_cache_file_warns_and_the_reference_is_solved(bh_model, refere
 
 
 def test_phase_durations_must_fit_the_sampling_period(bh_model):
-    """Durations that are not whole multiples of dt are refused, naming the parameter."""
+    """Durations that are not whole multiples of dt are refused, naming the parameter, and frame_skip: the
+    environment's dt, which a user sets through it alone, was named without it."""
     with pytest.raises(ValueError, match="single_support"):
         generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(single_support=0.805), DT, use_cache=False)
+    with pytest.raises(ValueError, match=r"launch_duration=1.0 .* dt=0.006 \(an environment's dt is frame_skip"):
+        gym.make("bh-dyn-v0", frame_skip=3)
+
+
+def test_feet_on_the_wrong_side_name_forward_and_the_soles(bh_model):
+    """Feet that stand the wrong way round for the walking direction name forward and where the soles stand:
+    the message blamed the home posture alone, when forward was wrong."""
+    backward = dataclasses.replace(robot.BIPED_SPEC, forward=tuple(-v for v in robot.BIPED_SPEC.forward))
+    with pytest.raises(ValueError, match=r"as seen facing forward=\[-?0.0, -1.0, -?0.0\].*check forward, or the order"):
+        generate_reference(bh_model, backward, GaitParameters(), DT, use_cache=False)
 
 
 @pytest.mark.parametrize(

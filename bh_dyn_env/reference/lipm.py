@@ -180,7 +180,11 @@ def _local_frame(
     feet0 = (home_feet - origin) @ to_local.T  # (2, 2) local xy of right, left
     com0 = (home_com - origin) @ to_local.T
     if feet0[LEFT, 1] <= feet0[RIGHT, 1]:
-        raise ValueError("the left foot must be on the robot's left of the right foot in the home posture")
+        raise ValueError(
+            f"the left foot must be on the robot's left of the right foot in the home posture, as seen facing "
+            f"forward={forward.tolist()}: the home soles stand at {home_feet[RIGHT].round(3).tolist()} m (right) "
+            f"and {home_feet[LEFT].round(3).tolist()} m (left); check forward, or the order of the feet (right, left)"
+        )
     return to_local, origin, feet0, com0
 
 
@@ -227,7 +231,10 @@ def _samples(duration: float, dt: float, name: str) -> int:
     """Number of samples in a phase; phases must last a whole number of samples."""
     n = round(duration / dt)
     if n < 1 or abs(n * dt - duration) > 1e-9:
-        raise ValueError(f"GaitParameters.{name}={duration} is not a whole multiple of the sampling period dt={dt}")
+        raise ValueError(
+            f"GaitParameters.{name}={duration} is not a whole multiple of the sampling period dt={dt} "
+            "(an environment's dt is frame_skip times the model's timestep)"
+        )
     return n
 
 
