@@ -204,8 +204,9 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
     Raises:
         ValueError: If ``env`` is not a single-objective MuJoCo environment or pays a
             robustness term of its own (the package's envs, unless made with
-            ``use_reference=False``), a weight is not finite, a name of ``spec`` is not in the
-            model, or the gait is not reachable (:class:`bh_dyn_env.reference.IKError`).
+            ``use_reference=False``, and envs already wrapped in this wrapper), a weight is not
+            finite, a name of ``spec`` is not in the model, or the gait is not reachable
+            (:class:`bh_dyn_env.reference.IKError`).
     """
 
     def __init__(
@@ -240,6 +241,8 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 f"{type(base).__name__} pays a robustness term of its own: make it with use_reference=False "
                 "(as the wrapper then restores it) or set its gait and weights instead"
             )
+        if copies_beneath(LIPMTrackingReward, env):  # the same: one info entry, the term paid twice
+            raise ValueError("env is already wrapped in LIPMTrackingReward: use one, with the combined weights")
         spec = _as_spec(spec)
         gait = as_gait(gait, GaitParameters())
         weights = {

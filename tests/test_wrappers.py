@@ -375,6 +375,9 @@ def test_tracking_wrapper_arguments_are_validated():
         LIPMTrackingReward(gym.make("Humanoid-v5"), spec, {"step_lenght": 0.3})
     with pytest.raises(ValueError, match="use_reference=False"):  # it would pay the term twice
         LIPMTrackingReward(gym.make("humanoid-lipm-v0"), humanoid_model.BIPED_SPEC, gait)
+    once = LIPMTrackingReward(gym.make("humanoid-lipm-v0", use_reference=False), humanoid_model.BIPED_SPEC, gait)
+    with pytest.raises(ValueError, match="already wrapped in LIPMTrackingReward"):  # the same, one info entry shown
+        LIPMTrackingReward(gym.wrappers.ClipAction(once), humanoid_model.BIPED_SPEC, gait)
     for joints in ("right_knee", [], [3], 3):  # 3: a TypeError from recording it before
         with pytest.raises(ValueError, match="joints must be a non-empty sequence of joint names"):
             LIPMTrackingReward(gym.make("Humanoid-v5"), spec, gait, joints=joints)
