@@ -310,6 +310,7 @@ def test_bad_ik_settings_raise(bh_model, setting, message):
         ("feet_quat", "flat", "feet_quat must be a finite array of shape (2, 4), got 'flat'"),
         ("feet_quat", np.zeros((2, 4)), "feet_quat must hold non-zero quaternions"),
         ("com", np.ma.masked_greater([0.0, 0.0, 9.0], 1.0), "com has masked entries"),
+        ("qpos", "zero root quaternion", "qpos's root quaternion (qpos[3:7]) must not be zero"),
     ],
 )
 def test_bad_ik_targets_raise(bh_model, argument, value, message):
@@ -319,9 +320,28 @@ def test_bad_ik_targets_raise(bh_model, argument, value, message):
 
     ik, home = WholeBodyIK(bh_model, robot.BIPED_SPEC), home_qpos(bh_model, robot.BIPED_SPEC)
     com, feet, quats = ik.frame_poses(home)
+    if isinstance(value, str) and value == "zero root quaternion":  # MuJoCo took it for the identity
+        value = home.copy()
+        value[3:7] = 0.0
     arguments = {"qpos": home, "com": com, "feet": feet, "feet_quat": quats, argument: value}
     with pytest.raises(ValueError, match=re.escape(message.format(nq=bh_model.nq))):
         ik.solve(**arguments)
+
+
+def test_ik_and_generation_name_a_model_spec_or_home_they_cannot_use(bh_model):
+    """The IK names a model or spec of another type (pybind's TypeError and an AttributeError named neither), and
+    generation a home whose root quaternion is zero (it was stored in the reference as given)."""
+    from bh_dyn_env.reference.ik import WholeBodyIK
+
+    with pytest.raises(ValueError, match="model must be a mujoco.MjModel, got str"):
+        WholeBodyIK("scene.xml", robot.BIPED_SPEC)
+    for spec in (None, dataclasses.asdict(robot.BIPED_SPEC)):
+        with pytest.raises(ValueError, match="spec must be a BipedSpec, got"):
+            WholeBodyIK(bh_model, spec)
+    home = home_qpos(bh_model, robot.BIPED_SPEC)
+    home[3:7] = 0.0
+    with pytest.raises(ValueError, match=re.escape("home's root quaternion (home[3:7]) must not be zero")):
+        generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(), DT, home=home, use_cache=False)
 
 
 def test_ik_target_quaternions_of_any_norm(bh_model):
@@ -499,8 +519,10 @@ def test_unreachable_steps_raise(bh_model):
 def test_a_failure_before_the_first_step_names_the_home_posture_too(bh_model):
     """A home posture the IK cannot hold fails before the first step, and the error names it beside the gait's
     parameters (it asked for shorter steps only); a failure in the walk does not."""
+    straight = np.zeros(bh_model.nq)
+    straight[3] = 1.0  # upright, straight-legged, the waist on the floor
     with pytest.raises(IKError, match="or check the home posture: the feet still stand where it puts them"):
-        generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(), DT, home=np.zeros(bh_model.nq))
+        generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(), DT, home=straight)
     with pytest.raises(IKError) as raised:
         generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(step_length=1.2), DT, use_cache=False)
     assert "home posture" not in str(raised.value)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bh_dyn_env._checks import finite_array, is_finite_number, is_integer
 
@@ -104,6 +105,15 @@ def _check_tuning(damping: float, tolerance: float, max_iterations: int, max_ste
         raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
 
 
+def check_model_and_spec(model: object, spec: object) -> None:
+    """A ValueError naming ``model`` or ``spec`` if it is not a ``mujoco.MjModel`` or a :class:`BipedSpec`:
+    pybind's TypeError, or an AttributeError, would name neither the argument nor the type."""
+    if not isinstance(model, mujoco.MjModel):
+        raise ValueError(f"model must be a mujoco.MjModel, got {type(model).__name__}")
+    if not isinstance(spec, BipedSpec):
+        raise ValueError(f"spec must be a BipedSpec, got {type(spec).__name__}")
+
+
 class IKError(ValueError):
     """Raised when the IK cannot reach a target within tolerance."""
 
@@ -168,6 +178,7 @@ class WholeBodyIK:
         max_iterations: int = 100,
         max_step: float = 0.5,
     ):
+        check_model_and_spec(model, spec)
         _check_tuning(damping, tolerance, max_iterations, max_step)
         self.model = model
         self.data = mujoco.MjData(model)
@@ -207,6 +218,15 @@ class WholeBodyIK:
         self._quat = np.zeros(4)
         self._rotvec = np.zeros(3)
 
+    def checked_posture(self, qpos: ArrayLike, name: str = "qpos") -> np.ndarray:
+        """``qpos`` as a new float array of the model's ``nq`` finite entries with a non-zero root quaternion,
+        or a ValueError naming ``name``: MuJoCo would read a zero quaternion as the identity, unreported."""
+        q = finite_array(name, qpos, (self.model.nq,))
+        quat = slice(self.root_qpos + 3, self.root_qpos + 7)
+        if not q[quat].any():
+            raise ValueError(f"{name}'s root quaternion ({name}[{quat.start}:{quat.stop}]) must not be zero")
+        return q
+
     def _kinematics(self, qpos: np.ndarray) -> None:
         d = self.data
         d.qpos[:] = qpos
@@ -215,7 +235,7 @@ class WholeBodyIK:
 
     def frame_poses(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """CoM, foot positions ``(2, 3)`` and foot orientations ``(2, 4)`` of a posture."""
-        self._kinematics(finite_array("qpos", qpos, (self.model.nq,)))
+        self._kinematics(self.checked_posture(qpos))
         positions = np.empty((2, 3))
         quats = np.empty((2, 4))
         for i, frame in enumerate(self.feet):
@@ -278,9 +298,9 @@ class WholeBodyIK:
 
         Raises:
             ValueError: Naming the argument, if one is not finite, has another shape, or a
-                target quaternion is zero.
+                quaternion (a target's, or the root's in ``qpos``) is zero.
         """
-        q = finite_array("qpos", qpos, (self.model.nq,))
+        q = self.checked_posture(qpos)
         com = finite_array("com", com, (3,))
         feet = finite_array("feet", feet, (2, 3))
         feet_quat = finite_array("feet_quat", feet_quat, (2, 4))

@@ -23,7 +23,7 @@ import mujoco
 import numpy as np
 
 from bh_dyn_env._checks import finite_array, is_finite_number, is_flag, is_integer
-from bh_dyn_env.reference.ik import BipedSpec, IKError, WholeBodyIK
+from bh_dyn_env.reference.ik import BipedSpec, IKError, WholeBodyIK, check_model_and_spec
 from bh_dyn_env.reference.lipm import GaitParameters, as_gait, plan_gait
 
 __all__ = ["ReferenceTrajectory", "generate_reference", "home_qpos", "model_fingerprint"]
@@ -207,10 +207,7 @@ def generate_reference(
         ValueError: For bad gait parameters, names or home posture, or an :class:`IKError`
             when the IK cannot reach the planned targets within the joint limits.
     """
-    if not isinstance(model, mujoco.MjModel):  # pybind's TypeError would name neither the argument nor the type
-        raise ValueError(f"model must be a mujoco.MjModel, got {type(model).__name__}")
-    if not isinstance(spec, BipedSpec):
-        raise ValueError(f"spec must be a BipedSpec, got {type(spec).__name__}")
+    check_model_and_spec(model, spec)
     gait = as_gait(gait, GaitParameters())
     if not is_flag(use_cache):
         raise ValueError(f"use_cache must be True or False, got {use_cache!r}")
@@ -254,7 +251,7 @@ def _shipped() -> dict[str, Path]:
 
 def _solve(model, spec: BipedSpec, gait: GaitParameters, dt: float, key: str, home: np.ndarray) -> ReferenceTrajectory:
     ik = WholeBodyIK(model, spec)
-    q = home
+    q = ik.checked_posture(home, "home")
     home_com, home_feet, home_quat = ik.frame_poses(q)
     plan = plan_gait(gait, dt, home_com, home_feet, np.asarray(spec.forward, dtype=float))
     n = len(plan.com)
