@@ -403,13 +403,16 @@ def test_an_interrupted_save_leaves_the_earlier_file(reference, tmp_path, monkey
 
 
 def test_save_onto_a_folder_is_named_and_leaves_nothing(reference, tmp_path):
-    """A folder given as the path is named, before any writing: the save failed at the rename and left its
-    partial archive beside the folder."""
+    """A folder given as the path, or a path in a missing folder, is named before any writing: the save failed at
+    the rename and left its partial archive beside the folder."""
     folder = tmp_path / "refs"
     folder.mkdir()
     with pytest.raises(IsADirectoryError, match="refs': it is a folder, name a file"):
         reference.save(folder)
     assert [p.name for p in tmp_path.iterdir()] == ["refs"] and not any(folder.iterdir())
+    # A missing folder is named as given: the error named the hidden partial file.
+    with pytest.raises(FileNotFoundError, match="no_such/walk.npz': its folder does not exist"):
+        reference.save(tmp_path / "no_such" / "walk.npz")
 
 
 def test_rebuild_removes_stale_files_only_after_writing(tmp_path, monkeypatch):

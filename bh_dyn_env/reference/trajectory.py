@@ -119,12 +119,16 @@ class ReferenceTrajectory:
 
         Raises:
             IsADirectoryError: If ``path`` is a folder.
+            FileNotFoundError: If the folder ``path`` names does not exist (the error would name the
+                partial file otherwise).
         """
         meta = {"dt": self.dt, "periodic_start": self.periodic_start, "period": self.period,
                 "root_qpos": self.root_qpos, "key": self.key}  # fmt: skip
         path = Path(path)
         if path.is_dir():
             raise IsADirectoryError(f"cannot save the reference to {str(path)!r}: it is a folder, name a file")
+        if not path.absolute().parent.is_dir():
+            raise FileNotFoundError(f"cannot save the reference to {str(path)!r}: its folder does not exist")
         partial = path.with_name(f".{path.name}.partial")
         try:
             with open(partial, "wb") as file:  # given a file, NumPy does not append ".npz" to the name
