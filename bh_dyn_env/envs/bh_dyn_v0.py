@@ -554,6 +554,8 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         return self._get_info(self._measured)
 
     def render(self):
+        """The frame of ``render_mode``, as in MujocoEnv; one larger than the OpenGL driver renders raises a
+        ValueError naming ``width`` and ``height``."""
         try:
             return super().render()
         except mujoco.FatalError as error:
