@@ -38,7 +38,7 @@ import gymnasium as gym
 import numpy as np
 
 import bh_dyn_env  # noqa: F401  (registers the environments)
-from bh_dyn_env._checks import is_integer, mujoco_base
+from bh_dyn_env._checks import is_integer, mujoco_base, refuse_masked
 from bh_dyn_env.perturbations import FrictionScale, MassScale, ObservationNoise, Push, RoughTerrain
 from bh_dyn_env.wrappers import wrapper_chain
 
@@ -445,16 +445,20 @@ def _condition_env(env_id: str, condition: Condition, env_kwargs: Mapping[str, A
 
 
 def check_policy(policy: Any, env: gym.Env, env_id: str) -> None:
-    """Refuse a policy with spaces (an SB3 model's) other than ``env``'s: it was trained on another setup.
+    """Refuse a policy with spaces (an SB3 model's) or objectives (a morl-baselines agent's ``reward_dim``)
+    other than ``env``'s: it was trained on another setup.
 
     Raises:
-        ValueError: Naming the space that differs and both shapes.
+        ValueError: Naming the space that differs and both shapes, or both numbers of objectives.
     """
     for name in ("observation_space", "action_space"):
         expected = getattr(policy, name, None)
         given = getattr(env, name)
         if isinstance(expected, gym.spaces.Box) and expected.shape != given.shape:
             raise _trained_elsewhere(f"the policy's {name} has shape {expected.shape}, {env_id!r}'s {given.shape}")
+    objectives, env_objectives = getattr(policy, "reward_dim", None), getattr(env.unwrapped, "reward_dim", None)
+    if is_integer(objectives) and is_integer(env_objectives) and objectives != env_objectives:
+        raise _trained_elsewhere(f"the policy has {objectives} objectives (reward_dim), {env_id!r} {env_objectives}")
 
 
 def _trained_elsewhere(problem: str) -> ValueError:
@@ -469,10 +473,9 @@ def _checked_weights(weights: Any, dim: int | None, name: str = "weights") -> np
     They are checked as the float32 numbers the agent is given: 1e39 would reach it as inf, and 1e-46 as 0.
     """
     count = "one or more" if dim is None else str(dim)
-    # Any array-like (a list, a NumPy array, a tensor), not a string or mapping NumPy would wrap, nor a masked
-    # array whose mask NumPy would drop.
-    try:
-        given = None if isinstance(weights, str | bytes | Mapping) or np.ma.is_masked(weights) else np.asarray(weights)
+    refuse_masked(name, weights)
+    try:  # any array-like (a list, a NumPy array, a tensor), not a string or mapping NumPy would wrap
+        given = None if isinstance(weights, str | bytes | Mapping) else np.asarray(weights)
     except (TypeError, ValueError):
         given = None
     w = None

@@ -645,12 +645,13 @@ class WeightedAgent:
 @pytest.mark.parametrize(
     "weights",
     [[np.nan] * 3, [1.0], [-1.0, 0.0, 2.0], [0.0, 0.0, 0.0], 1.0, "abc", [True, False, False], [[0.5, 0.5, 0.0]],
-     [1e39, 1.0, 1.0], [1e-46] * 3, np.ma.masked_equal([1.0, 0.0, 2.0], 2.0)],
+     [1e39, 1.0, 1.0], [1e-46] * 3],
 )  # fmt: skip
 def test_evaluate_refuses_weights_the_agent_cannot_use(weights):
     """Weights must be one finite non-negative number per objective, not all zero, as the float32 numbers the
     agent is given: they reached the agent as given before (a NaN, a wrong length, a scalar, 1e39 as inf, 1e-46
-    as 0, a masked entry as its hidden value), or failed in NumPy without naming weights."""
+    as 0, a masked entry as its hidden value), or failed in NumPy without naming weights. An agent of another
+    number of objectives is named as such, not as bad weights."""
     agent = WeightedAgent()
     with pytest.raises(ValueError, match="weights must be 3 finite non-negative numbers, not all zero"):
         evaluate(agent, env_id="mo-bh-dyn-v0", weights=weights, conditions=default_conditions()[:1], max_steps=5)
@@ -660,6 +661,14 @@ def test_evaluate_refuses_weights_the_agent_cannot_use(weights):
     assert len(agent.weights) == 3 and all(w.tolist() == pytest.approx([0.2, 0.3, 0.5]) for w in agent.weights)
     with pytest.raises(ValueError, match="env_kwargs must be a mapping"):
         evaluate(agent, env_id="mo-bh-dyn-v0", weights=(1, 0, 0), env_kwargs=[("use_reference", False)])
+    with pytest.raises(ValueError, match="weights has masked entries"):  # the hidden 2.0 reached the agent
+        masked = np.ma.masked_equal([1.0, 0.0, 2.0], 2.0)
+        evaluate(agent, env_id="mo-bh-dyn-v0", weights=masked, conditions=default_conditions()[:1], max_steps=5)
+    agent.reward_dim = 2  # an agent of another environment, with valid weights for this one
+    with pytest.raises(ValueError, match="the policy has 2 objectives .reward_dim., 'mo-bh-dyn-v0' 3: was it trained"):
+        evaluate(agent, env_id="mo-bh-dyn-v0", weights=(1, 0, 0), conditions=default_conditions()[:1], max_steps=5)
+    del agent.reward_dim
+    assert len(agent.weights) == 3
     torch = pytest.importorskip("torch")  # any array-like is taken, as NumPy takes it
     evaluate(agent, env_id="mo-bh-dyn-v0", weights=torch.tensor([0.0, 1.0, 0.0]), conditions=default_conditions()[:1],
              seeds=(0,), max_steps=1)  # fmt: skip
