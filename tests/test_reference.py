@@ -309,20 +309,18 @@ def test_bad_ik_settings_raise(bh_model, setting, message):
         ("feet", np.zeros(3), "feet must be a finite array of shape (2, 3), got shape (3,)"),
         ("feet_quat", "flat", "feet_quat must be a finite array of shape (2, 4), got 'flat'"),
         ("feet_quat", np.zeros((2, 4)), "feet_quat must hold non-zero quaternions"),
+        ("feet_quat", [[1.0, 0.0, 0.0, 0.0], [0.0, 1e-20, 0.0, 0.0]], "feet_quat must hold non-zero quaternions"),
         ("com", np.ma.masked_greater([0.0, 0.0, 9.0], 1.0), "com has masked entries"),
-        ("qpos", "zero root quaternion", "qpos's root quaternion (qpos[3:7]) must not be zero"),
     ],
 )
 def test_bad_ik_targets_raise(bh_model, argument, value, message):
-    """A posture or target of another shape, not finite or a zero quaternion is named (a NaN target gave a NaN
-    posture without a word)."""
+    """A posture or target of another shape, not finite or a quaternion MuJoCo takes for zero (a norm below
+    mjMINVAL, which counted every orientation as reached) is named; a NaN target gave a NaN posture without a
+    word."""
     from bh_dyn_env.reference.ik import WholeBodyIK
 
     ik, home = WholeBodyIK(bh_model, robot.BIPED_SPEC), home_qpos(bh_model, robot.BIPED_SPEC)
     com, feet, quats = ik.frame_poses(home)
-    if isinstance(value, str) and value == "zero root quaternion":  # MuJoCo took it for the identity
-        value = home.copy()
-        value[3:7] = 0.0
     arguments = {"qpos": home, "com": com, "feet": feet, "feet_quat": quats, argument: value}
     with pytest.raises(ValueError, match=re.escape(message.format(nq=bh_model.nq))):
         ik.solve(**arguments)
@@ -330,7 +328,8 @@ def test_bad_ik_targets_raise(bh_model, argument, value, message):
 
 def test_ik_and_generation_name_a_model_spec_or_home_they_cannot_use(bh_model):
     """The IK names a model or spec of another type (pybind's TypeError and an AttributeError named neither), and
-    generation a home whose root quaternion is zero (it was stored in the reference as given)."""
+    the IK and generation a posture whose root quaternion MuJoCo takes for zero (the reference stored it as
+    given); a tiny one MuJoCo normalises passes."""
     from bh_dyn_env.reference.ik import WholeBodyIK
 
     with pytest.raises(ValueError, match="model must be a mujoco.MjModel, got str"):
@@ -338,10 +337,15 @@ def test_ik_and_generation_name_a_model_spec_or_home_they_cannot_use(bh_model):
     for spec in (None, dataclasses.asdict(robot.BIPED_SPEC)):
         with pytest.raises(ValueError, match="spec must be a BipedSpec, got"):
             WholeBodyIK(bh_model, spec)
-    home = home_qpos(bh_model, robot.BIPED_SPEC)
-    home[3:7] = 0.0
+    ik, home = WholeBodyIK(bh_model, robot.BIPED_SPEC), home_qpos(bh_model, robot.BIPED_SPEC)
+    home[3:7] = (0.0, 1e-20, 0.0, 0.0)  # MuJoCo reads a norm below mjMINVAL as the identity
     with pytest.raises(ValueError, match=re.escape("home's root quaternion (home[3:7]) must not be zero")):
         generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(), DT, home=home, use_cache=False)
+    for method in (ik.frame_poses, lambda qpos: ik.solve(qpos, *ik.frame_poses(home_qpos(bh_model, ik.spec)))):
+        with pytest.raises(ValueError, match=re.escape("qpos's root quaternion (qpos[3:7]) must not be zero")):
+            method(home)
+    home[3:7] = (0.0, 1e-9, 0.0, 0.0)  # tiny, but a rotation to MuJoCo
+    ik.frame_poses(home)
 
 
 def test_ik_target_quaternions_of_any_norm(bh_model):

@@ -105,6 +105,11 @@ def _check_tuning(damping: float, tolerance: float, max_iterations: int, max_ste
         raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
 
 
+def _is_zero_quaternion(quat: np.ndarray) -> bool:
+    """Whether MuJoCo takes ``quat`` for zero: it reads a norm below ``mjMINVAL`` as the identity, unreported."""
+    return math.sqrt(quat.dot(quat)) < mujoco.mjMINVAL
+
+
 def check_model_and_spec(model: object, spec: object) -> None:
     """A ValueError naming ``model`` or ``spec`` if it is not a ``mujoco.MjModel`` or a :class:`BipedSpec`:
     pybind's TypeError, or an AttributeError, would name neither the argument nor the type."""
@@ -220,10 +225,10 @@ class WholeBodyIK:
 
     def checked_posture(self, qpos: ArrayLike, name: str = "qpos") -> np.ndarray:
         """``qpos`` as a new float array of the model's ``nq`` finite entries with a non-zero root quaternion,
-        or a ValueError naming ``name``: MuJoCo would read a zero quaternion as the identity, unreported."""
+        or a ValueError naming ``name``."""
         q = finite_array(name, qpos, (self.model.nq,))
         quat = slice(self.root_qpos + 3, self.root_qpos + 7)
-        if not q[quat].any():
+        if _is_zero_quaternion(q[quat]):
             raise ValueError(f"{name}'s root quaternion ({name}[{quat.start}:{quat.stop}]) must not be zero")
         return q
 
@@ -304,7 +309,7 @@ class WholeBodyIK:
         com = finite_array("com", com, (3,))
         feet = finite_array("feet", feet, (2, 3))
         feet_quat = finite_array("feet_quat", feet_quat, (2, 4))
-        if not np.linalg.norm(feet_quat, axis=1).all():  # a zero one would count every orientation as reached
+        if any(_is_zero_quaternion(quat) for quat in feet_quat):  # it would count every orientation as reached
             raise ValueError(f"feet_quat must hold non-zero quaternions, got {feet_quat.tolist()}")
         for _ in range(self.max_iterations):
             self._kinematics(q)
