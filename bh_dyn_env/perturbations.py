@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 
 from bh_dyn_env._checks import is_finite_number, mujoco_base, nonnegative_array, real_pair
-from bh_dyn_env.wrappers import copies_beneath, recorded, stream_key
+from bh_dyn_env.wrappers import recorded, refuse_stacking, stream_key
 
 __all__ = ["FrictionScale", "MassScale", "ObservationNoise", "Push", "RoughTerrain"]
 
@@ -143,20 +143,14 @@ def _default_root_body(base: gym.Env) -> str:
     return spec.root_body
 
 
-def _refuse_stacking(wrapper_type: type, env: gym.Env) -> None:
-    """A model-writing wrapper over another of its class: the inner one writes last, at its reset,
-    and would silently undo the outer one's change."""
-    if copies_beneath(wrapper_type, env):
-        raise ValueError(f"env is already wrapped in {wrapper_type.__name__}: use one, with the combined setting")
-
-
 class _ModelScale(_SeededWrapper):
     """Scales a model field from its nominal value at every reset."""
 
     def __init__(self, env: gym.Env, scale: Scale):
         checked = _checked_scale(scale)
         mujoco_base(env, type(self).__name__)
-        _refuse_stacking(type(self), env)
+        # The inner copy of a model-writing wrapper writes last, at its reset, and would undo the outer one's change.
+        refuse_stacking(type(self), env)
         super().__init__(env, scale=scale)
         self._scale = checked
 
@@ -178,9 +172,9 @@ class FrictionScale(_ModelScale):
     Args:
         env: A MuJoCo environment, not already wrapped in ``FrictionScale``.
         scale: Friction factor, or a ``(low, high)`` range sampled at each reset. No geom's friction
-            may exceed ``mujoco.mjMAXVAL`` (1e10), the size from which MuJoCo counts a value as
-            diverged: far above it (about 1e154) its contact arithmetic overflows and every state
-            turns NaN.
+            may exceed ``mujoco.mjMAXVAL`` (1e10), MuJoCo's bound for a sane value, a cap far above
+            any material's: from about 1e155 MuJoCo's contact arithmetic overflows, and every
+            state turns NaN.
 
     Example:
         >>> import gymnasium as gym
@@ -291,7 +285,7 @@ class RoughTerrain(_SeededWrapper):
 
     def __init__(self, env: gym.Env, height: float = 0.03, wavelength: float = 0.4, flat_radius: float = 0.8):
         model = mujoco_base(env, "RoughTerrain").model
-        _refuse_stacking(type(self), env)
+        refuse_stacking(type(self), env)  # the inner copy would write its ground over the outer one's at reset
         hfield = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, "terrain")
         if hfield < 0:
             raise ValueError(

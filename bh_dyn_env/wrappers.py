@@ -40,6 +40,13 @@ def copies_beneath(wrapper_type: type, env: gym.Env) -> int:
     return sum(type(wrapper) is wrapper_type for wrapper in wrapper_chain(env))
 
 
+def refuse_stacking(wrapper_type: type, env: gym.Env) -> None:
+    """A ValueError if ``env`` is or wraps a ``wrapper_type`` already, for wrappers that two copies of would
+    silently get wrong."""
+    if copies_beneath(wrapper_type, env):
+        raise ValueError(f"env is already wrapped in {wrapper_type.__name__}: use one, with the combined setting")
+
+
 def stream_key(wrapper: gym.Wrapper, env: gym.Env, tag: int) -> tuple[int, ...]:
     """The ``SeedSequence`` spawn key of a wrapper's private stream: its tag, and, when it wraps
     others of its class, how many, so that stacked copies draw independent numbers."""
@@ -241,8 +248,7 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 f"{type(base).__name__} pays a robustness term of its own: make it with use_reference=False "
                 "(as the wrapper then restores it) or set its gait and weights instead"
             )
-        if copies_beneath(LIPMTrackingReward, env):  # the same: one info entry, the term paid twice
-            raise ValueError("env is already wrapped in LIPMTrackingReward: use one, with the combined weights")
+        refuse_stacking(LIPMTrackingReward, env)  # the same: the term paid twice, one info entry
         spec = _as_spec(spec)
         gait = as_gait(gait, GaitParameters())
         weights = {

@@ -168,8 +168,8 @@ def test_friction_and_mass_scale_model_fields():
 
 
 def test_friction_scale_at_its_limit_simulates():
-    """The largest friction FrictionScale accepts (mujoco.mjMAXVAL) keeps the simulation finite, so the limit
-    refuses only frictions that break it."""
+    """At the largest friction FrictionScale accepts (mujoco.mjMAXVAL), the simulation stays finite: the cap lies
+    below the frictions that break it (from about 1e155)."""
     nominal = gym.make("bh-dyn-v0").unwrapped.model.geom_friction[:, 0].max()
     env = FrictionScale(gym.make("bh-dyn-v0", terminate_when_unhealthy=False), scale=mujoco.mjMAXVAL / nominal)
     observation, _ = env.reset(seed=0)
