@@ -389,7 +389,7 @@ ROUGH_SCENE = {"xml_file": "scene_rough.xml"}
         (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma="loud"), SIGMA + "'loud'"),
         (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma=[0.1, 0.2]), SIGMA + "[0.1, 0.2]"),
         (
-            lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma=np.ma.masked_equal([0.1, 0.0], 0.0)),
+            lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma=np.ma.array(np.full(455, 0.1), mask=[1] + [0] * 454)),
             "sigma has masked",
         ),
         (lambda: RoughTerrain(gym.make("bh-dyn-v0")), "make the env with xml_file='scene_rough.xml'"),

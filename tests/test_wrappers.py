@@ -213,7 +213,7 @@ def test_unbounded_or_discrete_actions_are_refused(space):
 
 
 def test_wrong_action_is_named():
-    """An action of the wrong shape, or not of numbers, raises a ValueError saying which."""
+    """An action of the wrong shape, not of numbers, or with masked entries raises a ValueError saying which."""
     env = ActionNoise(RecordingEnv())
     env.reset(seed=0)
     with pytest.raises(ValueError, match="shape"):
