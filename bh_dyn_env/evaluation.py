@@ -462,7 +462,7 @@ def check_policy(policy: Any, env: gym.Env, env_id: str) -> None:
 
 
 def _trained_elsewhere(problem: str) -> ValueError:
-    """The error for a policy whose shapes are not the env's, which says the likely cause."""
+    """The error for a policy whose shapes or objectives are not the env's, which says the likely cause."""
     return ValueError(f"{problem}: was it trained on another environment, or with other env_kwargs?")
 
 

@@ -661,8 +661,8 @@ def test_evaluate_refuses_weights_the_agent_cannot_use(weights):
     assert len(agent.weights) == 3 and all(w.tolist() == pytest.approx([0.2, 0.3, 0.5]) for w in agent.weights)
     with pytest.raises(ValueError, match="env_kwargs must be a mapping"):
         evaluate(agent, env_id="mo-bh-dyn-v0", weights=(1, 0, 0), env_kwargs=[("use_reference", False)])
+    masked = np.ma.masked_equal([1.0, 0.0, 2.0], 2.0)
     with pytest.raises(ValueError, match="weights has masked entries"):  # the hidden 2.0 reached the agent
-        masked = np.ma.masked_equal([1.0, 0.0, 2.0], 2.0)
         evaluate(agent, env_id="mo-bh-dyn-v0", weights=masked, conditions=default_conditions()[:1], max_steps=5)
     agent.reward_dim = 2  # an agent of another environment, with valid weights for this one
     with pytest.raises(ValueError, match="the policy has 2 objectives .reward_dim., 'mo-bh-dyn-v0' 3: was it trained"):
