@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterator, Sequence
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 from gymnasium.spaces import Box
 from numpy.typing import ArrayLike
@@ -124,33 +124,22 @@ def _as_spec(spec: BipedSpec | dict) -> BipedSpec:
         unknown = set(spec) - set(BipedSpec.__dataclass_fields__)
         if unknown:
             raise ValueError(f"spec has no field {', '.join(sorted(unknown))}")
+        missing = [f.name for f in dataclasses.fields(BipedSpec) if f.name not in spec and _required(f)]
+        if missing:
+            raise ValueError(f"spec lacks the field {', '.join(missing)}, got {spec!r}")
         return BipedSpec(**spec)
     if not isinstance(spec, BipedSpec):
         raise ValueError(f"spec must be a BipedSpec or a dict of its fields, got {spec!r}")
     return spec
 
 
+def _required(field: dataclasses.Field) -> bool:
+    return field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING
+
+
 def _pays_own_robustness(base: gym.Env) -> bool:
     """Whether ``base`` is one of the package's envs with its robustness term on."""
     return bool(getattr(base, "_use_reference", False)) and getattr(base, "_robustness_reward_weight", 0.0) != 0.0
-
-
-def _tracked_joints(joints: Sequence[str] | None, base: gym.Env, spec: BipedSpec) -> tuple[str, ...]:
-    """The joints to track: the given names, else the env's own tracked joints, else the spec's legs."""
-    if joints is None:
-        return tuple(getattr(base, "tracked_joints", spec.leg_joints))
-    names = isinstance(joints, Sequence) and not isinstance(joints, str) and all(isinstance(n, str) for n in joints)
-    if not (names and joints):
-        raise ValueError(f"joints must be a non-empty sequence of joint names, got {joints!r}")
-    if len(set(joints)) != len(joints):  # a joint named twice would count twice
-        raise ValueError(f"joints must be distinct, got {joints!r}")
-    model, scalar = base.model, (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
-    for name in joints:  # a missing name is the tracker's to report
-        joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-        if joint >= 0 and int(model.jnt_type[joint]) not in scalar:
-            kind = mujoco.mjtJoint(model.jnt_type[joint]).name.removeprefix("mjJNT_").lower()
-            raise ValueError(f"joints: {name!r} is a {kind} joint; only hinge and slide joints have one angle to track")
-    return tuple(joints)
 
 
 class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -196,8 +185,8 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
             (both moved by the IK and tracked) and walking direction; or a dict of those
             fields, as a JSON env spec gives it back.
         gait: Gait parameters, or a dict of fields changing the defaults; every duration must
-            be a whole multiple of the env's ``dt``. The paper's by default, which suit a
-            0.01 s control period.
+            be a whole multiple of the env's ``dt``. By default the env's own ``gait`` where it
+            has one (the package's envs), else the paper's, which suit a 0.01 s control period.
         home: The posture the reference starts from; by default ``spec.keyframe`` (``qpos0``
             without one).
         joints: The distinct hinge (or slide) joints whose angles are tracked; by default the
@@ -250,7 +239,7 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
             )
         refuse_stacking(LIPMTrackingReward, env)  # the same: the term paid twice, one info entry
         spec = _as_spec(spec)
-        gait = as_gait(gait, GaitParameters())
+        gait = as_gait(gait, getattr(base, "gait", GaitParameters()))
         weights = {
             "robustness_reward_weight": robustness_reward_weight,
             "com_tracking_weight": com_tracking_weight,
@@ -260,7 +249,8 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         for name, value in weights.items():
             if not is_finite_number(value):
                 raise ValueError(f"{name} must be a finite number, got {value!r}")
-        joints = _tracked_joints(joints, base, spec)
+        if joints is None:  # the env's own where it has them (the tracker checks given ones)
+            joints = getattr(base, "tracked_joints", spec.leg_joints)
         self._tracker = ReferenceTracker(base.model, base.data, spec, joints, gait, base.dt, home=home)
         self.reference = self._tracker.reference
         # -K_r / 2 times the inner weights, applied to [CoM, feet, joints] errors in one product.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import re
 import struct
 import zipfile
@@ -14,8 +15,8 @@ import numpy as np
 import pytest
 
 from bh_dyn_env import robot
+from bh_dyn_env.envs import humanoid_model
 from bh_dyn_env.reference import GaitParameters, IKError, generate_reference, home_qpos, plan_gait, replay_errors
-from bh_dyn_env.reference.lipm import _Pendulum
 from bh_dyn_env.reference.tracking import ReferenceTracker
 from bh_dyn_env.reference.trajectory import CACHE_DIR, ReferenceTrajectory, _key
 
@@ -124,21 +125,24 @@ def test_footholds_follow_gait_parameters(plan):
     np.testing.assert_allclose(np.abs(np.diff(holds[:, 0])), gait.step_width, atol=1e-9)
 
 
-def test_modified_foot_placement_minimises_weighted_error():
-    """Kajita's placement returns the pivot whose phase ends closest to the target state."""
-    pendulum = _Pendulum(omega=3.5, T=0.8)
-    weights = (4.0, 6.0)
-    x0, v0 = -0.1, 0.5
-    x1, v1 = pendulum.forward(x0, v0, 0.05)
-    assert pendulum.placement(x0, v0, x1, v1, weights) == pytest.approx(0.05)  # reachable target
-    target = (x1 + 0.02, v1 - 0.1)
-
-    def cost(p):
-        x, v = pendulum.forward(x0, v0, p)
-        return weights[0] * (x - target[0]) ** 2 + weights[1] * (v - target[1]) ** 2
-
-    best = pendulum.placement(x0, v0, *target, weights)
-    assert cost(best) < min(cost(best - 1e-3), cost(best + 1e-3))
+def test_footholds_keep_the_com_on_the_walking_primitive(plan):
+    """From the second step on, each single support is the primitive's symmetric swing: the CoM leaves
+    as far ahead of the stance sole as it came in behind it, at the same forward and the opposite
+    lateral speed. A foothold off the primitive would break the symmetry."""
+    ss = single_support(plan.stance)
+    starts = np.flatnonzero(ss[1:] & ~ss[:-1]) + 1
+    ends = np.flatnonzero(~ss[1:] & ss[:-1]) + 1  # first double-support sample: the state single support ends in
+    assert len(starts) == len(ends) == 4
+    forward = np.asarray(robot.FORWARD, dtype=float)
+    left = np.cross([0.0, 0.0, 1.0], forward)
+    for k0, k1 in zip(starts[1:], ends[1:], strict=True):
+        pivot = plan.feet[k0, np.argmax(plan.stance[k0])]
+        offset0, offset1 = plan.com[k0] - pivot, plan.com[k1] - pivot
+        assert offset0 @ forward < 0 < offset1 @ forward
+        assert offset0 @ forward == pytest.approx(-(offset1 @ forward), abs=1e-9)
+        assert offset0 @ left == pytest.approx(offset1 @ left, abs=1e-9)
+        assert plan.com_vel[k0] @ forward == pytest.approx(plan.com_vel[k1] @ forward, abs=1e-9)
+        assert plan.com_vel[k0] @ left == pytest.approx(-(plan.com_vel[k1] @ left), abs=1e-9)
 
 
 def test_extends_periodically(reference):
@@ -180,12 +184,12 @@ def test_reference_arrays_are_read_only(bh_model, reference):
 
 
 def test_gait_parameters_hold_plain_values(bh_model):
-    """NumPy scalars and a list become floats and a tuple: equal gaits compare, hash and fingerprint alike."""
-    given = GaitParameters(step_length=np.float32(0.25), single_support=np.int64(1), placement_weights=[4, 6])
-    plain = GaitParameters(step_length=float(np.float32(0.25)), single_support=1.0)
+    """NumPy scalars and integers become floats: equal gaits compare, hash and fingerprint alike."""
+    given = GaitParameters(step_length=np.float32(0.25), single_support=np.int64(1), swing_height=0)
+    plain = GaitParameters(step_length=float(np.float32(0.25)), single_support=1.0, swing_height=0.0)
     assert given == plain and hash(given) == hash(plain)
     assert _key(bh_model, robot.BIPED_SPEC, given, DT) == _key(bh_model, robot.BIPED_SPEC, plain, DT)
-    assert type(given.step_length) is float and given.placement_weights == (4.0, 6.0)
+    assert all(type(value) is float for value in dataclasses.astuple(given))
 
 
 def test_cache_equals_regeneration(bh_model, reference):
@@ -215,11 +219,9 @@ def test_fresh_generation_leaves_the_cache_alone(bh_model, reference):
         ({"double_support": 0.0}, "double_support"),
         ({"step_length": float("nan")}, "step_length"),
         ({"com_height": -1.0}, "com_height"),
-        ({"placement_weights": (0.0, 0.0)}, "placement_weights"),
         ({"step_width": "wide"}, "step_width"),
         ({"com_height": "0.8"}, "com_height"),
         ({"swing_height": None}, "swing_height"),
-        ({"placement_weights": (1.0,)}, "placement_weights"),
     ],
 )
 def test_bad_gait_parameters_raise(changes, message):
@@ -475,18 +477,29 @@ def test_feet_on_the_wrong_side_name_forward_and_the_soles(bh_model):
 @pytest.mark.parametrize(
     "changes, message",
     [
-        ({"single_support": 1e300}, "span .* samples"),  # an OverflowError from cosh before
-        ({"launch_duration": 1e200}, "span .* samples"),  # NumPy's "Maximum allowed dimension exceeded"
+        ({"single_support": 1e300}, "span .* s, more samples"),  # an OverflowError from cosh before
+        ({"launch_duration": 1e200}, "span .* s, more samples"),  # NumPy's "Maximum allowed dimension exceeded"
         ({"gravity": 1e300}, "single_support=0.8 s lasts .* LIPM time constants"),  # an OverflowError
         ({"com_height": 1e300}, "single_support=0.8 s lasts .* LIPM time constants"),  # a ZeroDivisionError
         ({"single_support": 14.51}, "lasts 50.5 LIPM time constants"),  # just past the bound of 50
-        ({"launch_duration": (1_000_000 - 4 * 100 + 1) * DT}, "span 1e\\+06 samples"),  # one sample too many
+        ({"launch_duration": (1_000_000 - 4 * 100 + 1) * DT}, "span 10000 s, more samples of dt=0.01"),  # one too many
     ],
 )
 def test_gaits_the_pendulum_cannot_plan_are_named(plan, changes, message):
     """Durations or heights beyond the closed form's range name the gait parameters, not a math error."""
     with pytest.raises(ValueError, match=message):
         plan_gait(GaitParameters(**changes), DT, plan.com[0], plan.feet[0], np.array(robot.FORWARD))
+
+
+def test_plan_sizes_at_the_limit(plan):
+    """A plan of exactly MAX_PLAN_SAMPLES samples is planned; a dt so small that its count of samples
+    overflows as a float or an integer (an OverflowError from the message before) is named."""
+    home = (plan.com[0], plan.feet[0], np.array(robot.FORWARD))
+    gait = GaitParameters(launch_duration=(1_000_000 - 4 * 100) * DT)
+    assert len(plan_gait(gait, DT, *home).com) == 1_000_000
+    for dt in (1e-308, 5e-324):
+        with pytest.raises(ValueError, match=f"more samples of dt={dt} than"):
+            plan_gait(GaitParameters(), dt, *home)
 
 
 @pytest.mark.parametrize(
@@ -507,6 +520,19 @@ def test_bad_plan_arguments_raise(plan, argument, value, message):
     arguments = {**arguments, "forward": np.array(robot.FORWARD), argument: value}
     with pytest.raises(ValueError, match=message):
         plan_gait(**arguments)
+
+
+def test_home_soles_at_two_heights_are_named(bh_model, plan):
+    """The plan is for flat ground: home soles at two heights are named, by plan_gait and by generation from
+    such a home. Both soles were planned at their mean height, so the reference did not start from home."""
+    raised = plan.feet[0].copy()
+    raised[1, 2] += 0.05
+    with pytest.raises(ValueError, match=r"home soles must stand at one height.*z=0.05\d* m \(left\)"):
+        plan_gait(GaitParameters(), DT, plan.com[0], raised, np.array(robot.FORWARD))
+    home = home_qpos(bh_model, robot.BIPED_SPEC)
+    home[bh_model.joint("right_knee").qposadr[0]] += 0.05  # lifts the right sole by a few mm
+    with pytest.raises(ValueError, match="home soles must stand at one height"):
+        generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(), DT, home=home, use_cache=False)
 
 
 def test_a_home_com_below_the_soles_is_named(plan):
@@ -549,3 +575,85 @@ def test_tracker_measures_joints_in_the_given_order(bh_model):
         mujoco.mj_forward(bh_model, data)
         expected = np.concatenate([data.subtree_com[root], data.site_xpos[feet].ravel(), data.qpos[addresses]])
         np.testing.assert_array_equal(tracker.measure(), expected)
+
+
+def test_a_tracker_names_joints_and_data_it_cannot_measure(bh_model):
+    """ReferenceTracker, public for other bipeds, checks its joints as the wrapper did, and refuses the
+    simulation of another model: it measured that model's bodies and qpos as this one's."""
+    bad_joints = [
+        ("right_hip_roll", "non-empty sequence of joint names"),  # a str: its letters were looked up as joints
+        ((), "non-empty sequence of joint names"),  # an IndexError before
+        (None, "non-empty sequence of joint names"),
+        (("right_knee", "right_knee"), "must be distinct"),
+        (("root",), "'root' is a free joint"),  # tracked qpos[0], the waist's x, as an angle
+        (("right_knee", "nose"), "no joint named nose"),
+    ]
+    for joints, message in bad_joints:
+        with pytest.raises(ValueError, match=message):
+            ReferenceTracker(bh_model, mujoco.MjData(bh_model), robot.BIPED_SPEC, joints, GaitParameters(), DT)
+    humanoid_data = mujoco.MjData(humanoid_model.build_model())
+    for data, message in ((None, "data must be a mujoco.MjData, got NoneType"), (humanoid_data, "not of the tracker")):
+        with pytest.raises(ValueError, match=message):
+            ReferenceTracker(bh_model, data, robot.BIPED_SPEC, robot.ACTUATED_JOINTS, GaitParameters(), DT)
+
+
+def test_trajectories_compare_by_value(reference, tmp_path):
+    """A saved and loaded trajectory equals the one saved and hashes alike (== raised NumPy's ambiguous-truth
+    error before); a shorter one, or one of other samples, does not."""
+    reference.save(tmp_path / "walk.npz")
+    loaded = ReferenceTrajectory.load(tmp_path / "walk.npz")
+    assert loaded == reference and hash(loaded) == hash(reference) and loaded is not reference
+    moved = dataclasses.replace(reference, com=reference.com + 1e-9)
+    assert reference.extended(100) != reference and moved != reference and reference != "a reference"
+
+
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"period": 0}, "period must be an integer of at least 1, got 0"),  # a NaN phase, an IndexError
+        ({"periodic_start": -1}, "periodic_start must be an integer of at least 0"),
+        ({"dt": -1.0}, "dt must be a positive number, got -1.0"),
+        ({"root_qpos": 20}, "root_qpos=20 leaves no root position in 21 qpos"),
+        ({"key": None}, "key must be a str"),
+        ({"com": np.zeros((10, 3))}, r"feet must be an array of real numbers of shape \(n, 2, 3\)"),  # an IndexError
+        ({"com": np.full((500, 3), "0")}, "com must be an array of real numbers"),
+        ({"com": np.full((500, 3), np.nan)}, "com must be finite"),
+        ({"stance": np.ones((500, 2))}, r"stance must be an array of bools of shape \(n, 2\)"),
+        ({"qpos": np.zeros(500)}, r"qpos must be an array of real numbers of shape \(n, nq\)"),
+    ],
+)
+def test_inconsistent_trajectories_are_named(reference, tmp_path, changes, message):
+    """A trajectory whose fields no generation gives (built, or loaded from an edited archive) names the
+    field; such ones were accepted and failed later, inside the step or as NaN targets."""
+    with pytest.raises(ValueError, match=message):
+        dataclasses.replace(reference, **changes)
+    edited = {name: getattr(reference, name) for name in ("com", "feet", "qpos", "stance", "stride")}
+    meta = {f.name: getattr(reference, f.name) for f in dataclasses.fields(reference) if f.name not in edited}
+    meta.update((k, v) for k, v in changes.items() if k in meta)
+    edited.update((k, v) for k, v in changes.items() if k in edited)
+    np.savez(tmp_path / "edited.npz", meta=json.dumps(meta), **edited)
+    with pytest.raises(ValueError, match=f"edited.npz is not a trajectory .*{message}"):
+        ReferenceTrajectory.load(tmp_path / "edited.npz")
+
+
+def test_a_cut_trajectory_extends_only_by_the_one_it_was_cut_from(reference):
+    """The first samples of a reference, without a whole period, cannot repeat it: the error says so
+    (an IndexError before), while cuts holding the period extend like the reference."""
+    with pytest.raises(ValueError, match="of 100 samples holds no whole period .* extend the trajectory it was cut"):
+        reference.extended(100).extended(1000)
+    whole = reference.extended(reference.periodic_start + reference.period)
+    np.testing.assert_array_equal(whole.extended(1000).qpos, reference.extended(1000).qpos)
+
+
+def test_home_and_replay_name_what_they_cannot_use(bh_model, reference):
+    """home_qpos and replay_errors name a model, spec or reference of another kind (pybind's TypeError or an
+    AttributeError before)."""
+    for model, spec in ((None, robot.BIPED_SPEC), (bh_model, None), (bh_model, {"keyframe": "home"})):
+        with pytest.raises(ValueError, match="must be a"):
+            home_qpos(model, spec)
+    with pytest.raises(ValueError, match="reference must be a ReferenceTrajectory, got NoneType"):
+        replay_errors(bh_model, robot.BIPED_SPEC, None)
+    nq = humanoid_model.build_model().nq
+    humanoid = dataclasses.replace(reference, qpos=np.zeros((len(reference), nq)))
+    with pytest.raises(ValueError, match=f"postures of {nq} qpos, the model has 21"):
+        replay_errors(bh_model, robot.BIPED_SPEC, humanoid)

@@ -258,17 +258,18 @@ def tracked_rollout(env: gym.Env, steps: int, seed: int = 0) -> list[tuple[float
 
 
 @pytest.mark.parametrize(
-    "env_id, spec, gait",
+    "env_id, spec, kwargs",
     [
-        ("humanoid-lipm-v0", humanoid_model.BIPED_SPEC, humanoid_model.GAIT),
-        ("bh-dyn-v0", robot.BIPED_SPEC, None),  # tracks its 14 joints, passive knees too, not the IK's 12
+        ("humanoid-lipm-v0", humanoid_model.BIPED_SPEC, {}),  # its gait, not the paper's, which its dt refuses
+        ("bh-dyn-v0", robot.BIPED_SPEC, {}),  # tracks its 14 joints, passive knees too, not the IK's 12
+        ("bh-dyn-v0", robot.BIPED_SPEC, {"gait": {"step_length": 0.3}}),  # the paper's gait was tracked
     ],
 )
-def test_tracking_term_equals_the_envs_own(env_id, spec, gait):
-    """On a package env without its reference, the wrapper restores exactly its robustness term."""
-    own = tracked_rollout(gym.make(env_id), 40)
-    base = gym.make(env_id, use_reference=False)
-    wrapped = tracked_rollout(LIPMTrackingReward(base, spec, gait, home=None), 40)
+def test_tracking_term_equals_the_envs_own(env_id, spec, kwargs):
+    """On a package env without its reference, the wrapper's defaults restore exactly its robustness term."""
+    own = tracked_rollout(gym.make(env_id, **kwargs), 40)
+    base = gym.make(env_id, use_reference=False, **kwargs)
+    wrapped = tracked_rollout(LIPMTrackingReward(base, spec), 40)
     for (own_reward, own_info), (reward, info) in zip(own, wrapped, strict=True):
         assert info["reward_robustness"] == pytest.approx(own_info["reward_robustness"], rel=1e-12, abs=1e-15)
         assert reward == pytest.approx(own_reward, rel=1e-12)
@@ -369,6 +370,8 @@ def test_tracking_wrapper_arguments_are_validated():
         LIPMTrackingReward(gym.make("Humanoid-v5"), spec, gait, home=np.zeros(5))
     with pytest.raises(ValueError, match="spec"):
         LIPMTrackingReward(gym.make("Humanoid-v5"), None, gait)
+    with pytest.raises(ValueError, match="spec lacks the field feet, leg_joints, got {'root_body': 'torso'}"):
+        LIPMTrackingReward(gym.make("Humanoid-v5"), {"root_body": "torso"}, gait)  # a TypeError before
     with pytest.raises(ValueError, match="gait"):
         LIPMTrackingReward(gym.make("Humanoid-v5"), spec, 0.4)
     with pytest.raises(ValueError, match="step_lenght"):

@@ -41,7 +41,9 @@ def rebuild_cache() -> list[str]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(prog="python -m bh_dyn_env.reference", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m bh_dyn_env.reference", description="Rebuild the shipped reference cache."
+    )
     parser.add_argument("--rebuild-cache", action="store_true", help="regenerate the shipped cache files")
     args = parser.parse_args()
     if not args.rebuild_cache:

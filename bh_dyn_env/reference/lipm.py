@@ -9,8 +9,11 @@ points to the robot's left; :class:`GaitPlan` maps the samples to the world.
   acceleration at the end of single support and position and velocity at the start of
   the next one.
 * Footholds: walking primitives (Kajita et al., *Introduction to Humanoid Robotics*,
-  Sec. 4.2) extended with the double-support phase, and the modified foot placement that
-  weighs the CoM position and velocity errors with ``placement_weights = (a, b)``.
+  Sec. 4.2) extended with the double-support phase. The paper's code corrects each foothold
+  with Kajita's modified foot placement, weights ``(a, b) = (4, 6)``; that correction moves a
+  foothold only for a CoM that has left the primitive, and this plan places the first step from
+  the CoM's state after the launch and keeps the CoM on the primitive from then on, so the
+  footholds are the primitive's and take no weights.
 
 The plan starts at rest in the home posture: a launch phase (double support) brings the CoM
 onto the periodic walking cycle, two transition steps follow, and from the third step on
@@ -25,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bh_dyn_env._checks import finite_array, is_finite_number, real_pair
+from bh_dyn_env._checks import finite_array, is_finite_number
 
 __all__ = ["GaitParameters", "GaitPlan", "plan_gait"]
 
@@ -34,14 +37,16 @@ MAX_PLAN_SAMPLES = 1_000_000
 """Most samples in a plan (launch and four steps): 10,000 s at the envs' 0.01 s."""
 OMEGA_T_RANGE = (1e-3, 50.0)
 """Single support in LIPM time constants: the default gait's is 2.8."""
+LEVEL_TOLERANCE = 1e-6
+"""Most height difference (m) of the home soles: the gait is planned on flat ground, from both feet."""
 
 
 @dataclass(frozen=True)
 class GaitParameters:
     """Parameters of the LIPM walking gait.
 
-    The defaults are the paper's (its code's T_sup, T_dbl, step, feet spacing, swing height
-    and placement weights), except ``com_height``, which the paper does not state: 0.81 m is,
+    The defaults are the paper's (its code's T_sup, T_dbl, step, feet spacing and swing
+    height), except ``com_height``, which the paper does not state: 0.81 m is,
     to the centimetre, the highest CoM plane at which our biped reaches 0.4 m steps within its
     joint limits; and ``launch_duration``, ours, as the paper does not say how its gait starts
     from rest.
@@ -56,8 +61,6 @@ class GaitParameters:
         swing_height: Peak height of the swing foot above the floor (m).
         launch_duration: Duration of the initial double support that starts the CoM
             moving from rest (s).
-        placement_weights: Weights ``(a, b)`` of the CoM position and velocity errors in
-            the modified foot placement.
         gravity: Gravitational acceleration (m/s^2).
     """
 
@@ -68,7 +71,6 @@ class GaitParameters:
     com_height: float | None = 0.81
     swing_height: float = 0.1
     launch_duration: float = 1.0
-    placement_weights: tuple[float, float] = (4.0, 6.0)
     gravity: float = 9.81
 
     def __post_init__(self) -> None:
@@ -85,19 +87,11 @@ class GaitParameters:
             raise ValueError(f"GaitParameters.step_width must be a positive number, got {self.step_width!r}")
         if self.com_height is not None and not (is_finite_number(self.com_height) and self.com_height > 0):
             raise ValueError(f"GaitParameters.com_height must be a positive number or None, got {self.com_height!r}")
-        weights = real_pair(self.placement_weights)
-        if weights is None or not all(is_finite_number(w) and w >= 0 for w in weights) or sum(weights) <= 0:
-            raise ValueError(
-                f"GaitParameters.placement_weights must be two non-negative weights, not both zero, "
-                f"got {self.placement_weights!r}"
-            )
-        # Plain floats and a tuple, whatever the caller's types (NumPy scalars, a YAML list): the
-        # parameters compare, hash and fingerprint by value.
+        # Plain floats, whatever the caller's types (NumPy scalars, YAML integers): the parameters
+        # compare, hash and fingerprint by value.
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
-            if field.name == "placement_weights":
-                object.__setattr__(self, field.name, tuple(float(w) for w in weights))
-            elif value is not None:
+            if value is not None:
                 object.__setattr__(self, field.name, float(value))
 
     def replace(self, **changes) -> GaitParameters:
@@ -174,6 +168,12 @@ def _local_frame(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The planning frame: its world-to-local rows (forward, left), its origin (the middle of the
     home soles), and the home soles' and CoM's local xy."""
+    if abs(home_feet[RIGHT, 2] - home_feet[LEFT, 2]) > LEVEL_TOLERANCE:
+        # Both soles would be planned at their mean height, and the first sample would not be the home posture.
+        raise ValueError(
+            f"the home soles must stand at one height, as the gait is planned on flat ground: they stand at "
+            f"z={home_feet[RIGHT, 2]:.6g} m (right) and z={home_feet[LEFT, 2]:.6g} m (left)"
+        )
     left = np.cross([0.0, 0.0, 1.0], forward)
     to_local = np.stack([forward, left])  # rows: local x, local y in world coordinates
     origin = home_feet.mean(axis=0)
@@ -191,15 +191,17 @@ def _local_frame(
 def _phase_samples(gait: GaitParameters, dt: float, zc: float, n_steps: int) -> tuple[int, int, int, int]:
     """Samples in the launch, each single support, each double support and the whole plan, or a
     ValueError naming the durations when the plan would be too long or the pendulum's closed form fails."""
+    seconds = gait.launch_duration + n_steps * (gait.single_support + gait.double_support)
+    # In floats, as the count of a tiny dt overflows them as an integer; half a sample absorbs rounding.
+    if seconds / dt > MAX_PLAN_SAMPLES + 0.5:
+        raise ValueError(
+            f"GaitParameters launch_duration, single_support and double_support span {seconds:.6g} s, more "
+            f"samples of dt={dt} than the {MAX_PLAN_SAMPLES:,} a plan holds"
+        )
     n_launch = _samples(gait.launch_duration, dt, "launch_duration")
     n_single = _samples(gait.single_support, dt, "single_support")
     n_double = _samples(gait.double_support, dt, "double_support")
     n_total = n_launch + n_steps * (n_single + n_double)
-    if n_total > MAX_PLAN_SAMPLES:
-        raise ValueError(
-            f"GaitParameters launch_duration, single_support and double_support span {n_total:.3g} samples of "
-            f"dt={dt}; a plan holds at most {MAX_PLAN_SAMPLES:,}"
-        )
     T = n_single * dt
     constants = T * math.sqrt(gait.gravity / zc)
     low, high = OMEGA_T_RANGE
@@ -287,13 +289,6 @@ class _Pendulum:
         vel = (x0 - p) * w * sh + v0 * ch
         return pos, vel, w**2 * (pos - p)
 
-    def placement(self, x0, v0, x_target, v_target, weights):
-        """Kajita's modified foot placement: the pivot whose phase ends nearest the target."""
-        a, b = weights
-        w, C, S = self.omega, self.C, self.S
-        D = a * (C - 1) ** 2 + b * (S * w) ** 2
-        return -a * (C - 1) / D * (x_target - C * x0 - S / w * v0) - b * S * w / D * (v_target - S * w * x0 - C * v0)
-
 
 def _min_jerk(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Min-jerk blend 0 -> 1 and its derivative (per unit phase) at phases ``tau`` in [0, 1]."""
@@ -320,9 +315,10 @@ def plan_gait(
         The sampled plan, whose first sample is the home posture.
 
     Raises:
-        ValueError: Naming the argument or gait parameters, for a bad argument, phases that are
-            not whole numbers of samples, a plan of over ``MAX_PLAN_SAMPLES`` samples, or a
-            single support outside ``OMEGA_T_RANGE`` LIPM time constants.
+        ValueError: Naming the argument or gait parameters, for a bad argument, home soles more
+            than ``LEVEL_TOLERANCE`` apart in height, phases that are not whole numbers of
+            samples, a plan of over ``MAX_PLAN_SAMPLES`` samples, or a single support outside
+            ``OMEGA_T_RANGE`` LIPM time constants.
     """
     gait, dt, home_com, home_feet, forward = _checked_plan_arguments(gait, dt, home_com, home_feet, forward)
     forward = forward / np.linalg.norm(forward)
@@ -349,11 +345,6 @@ def plan_gait(
     vy_bar = y_bar * omega * half_t
     y_mid = 0.0  # local origin is the middle of the home feet
 
-    def nominal_end(foot: np.ndarray, side: int) -> tuple[np.ndarray, np.ndarray]:
-        """Primitive state at the end of single support on ``foot`` (side RIGHT or LEFT)."""
-        toward_mid = 1.0 if side == RIGHT else -1.0
-        return foot + [x_bar, toward_mid * y_bar], np.array([v_bar, toward_mid * vy_bar])
-
     # Step 1: the right foot stays where it stands. Laterally the CoM must leave this step
     # exactly on the primitive of the next one; sagittally it must reach v_bar, starting from
     # the state a uniform push over the launch would give (x_s = v_s TL / 2).
@@ -377,7 +368,6 @@ def plan_gait(
 
     footholds = [feet0[RIGHT], feet0[LEFT]]
     planted = [feet0[RIGHT], feet0[LEFT]]  # where each foot stands now
-    nominal = feet0[RIGHT]
     side = RIGHT  # the stance foot
     k = n_launch
     tau_single = np.arange(n_single) * dt
@@ -387,15 +377,13 @@ def plan_gait(
         x1, v1 = pendulum.forward(x, v, pivot)
         x2, v2 = x1 + v1 * Td, v1  # where the next single support starts
 
-        # Next foothold: the nominal one, corrected by the modified foot placement.
+        # Next foothold: the primitive's, x_bar ahead of the CoM where the next single support starts.
         if step == 0:
-            nominal = np.array([x2[0] + x_bar, foothold2_y])
+            foothold = np.array([x2[0] + x_bar, foothold2_y])
         else:
-            nominal = np.array(
-                [nominal[0] + gait.step_length, y_mid + (0.5 if swing == LEFT else -0.5) * gait.step_width]
+            foothold = np.array(
+                [foothold[0] + gait.step_length, y_mid + (0.5 if swing == LEFT else -0.5) * gait.step_width]
             )
-        x_target, v_target = nominal_end(nominal, swing)
-        foothold = pendulum.placement(x2, v2, x_target, v_target, gait.placement_weights)
         footholds.append(foothold)
 
         rows = slice(k, k + n_single)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import mujoco
 import numpy as np
 
@@ -9,7 +11,7 @@ from bh_dyn_env.reference.ik import BipedSpec, FootFrame, WholeBodyIK
 from bh_dyn_env.reference.lipm import GaitParameters
 from bh_dyn_env.reference.trajectory import ReferenceTrajectory, generate_reference
 
-__all__ = ["ReferenceTracker", "name_id", "name_ids", "replay_errors"]
+__all__ = ["ReferenceTracker", "checked_joints", "name_id", "name_ids", "replay_errors"]
 
 
 def name_ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: tuple[str, ...]) -> np.ndarray:
@@ -26,6 +28,22 @@ def name_id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
     return int(name_ids(model, kind, (name,))[0])
 
 
+def checked_joints(model: mujoco.MjModel, joints: object) -> tuple[str, ...]:
+    """``joints`` as a tuple of distinct names of the model's hinge and slide joints, or a ValueError naming
+    what is wrong: a free or ball joint has no single angle to track, and a joint named twice counts twice."""
+    names = isinstance(joints, Sequence) and not isinstance(joints, str) and all(isinstance(n, str) for n in joints)
+    if not (names and joints):
+        raise ValueError(f"joints must be a non-empty sequence of joint names, got {joints!r}")
+    if len(set(joints)) != len(joints):
+        raise ValueError(f"joints must be distinct, got {joints!r}")
+    scalar = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+    for name, joint in zip(joints, name_ids(model, mujoco.mjtObj.mjOBJ_JOINT, tuple(joints)), strict=True):
+        if int(model.jnt_type[joint]) not in scalar:
+            kind = mujoco.mjtJoint(model.jnt_type[joint]).name.removeprefix("mjJNT_").lower()
+            raise ValueError(f"joints: {name!r} is a {kind} joint; only hinge and slide joints have one angle to track")
+    return tuple(joints)
+
+
 def _runs(index: np.ndarray) -> list[slice]:
     """``index`` as slices over its runs of consecutive values, in order: indexing by a slice gives a view."""
     breaks = np.flatnonzero(np.diff(index) != 1) + 1
@@ -39,6 +57,10 @@ def replay_errors(model: mujoco.MjModel, spec: BipedSpec, reference: ReferenceTr
     largest distance (m) of a foot frame from its target and of the whole-body CoM from its target.
     """
     ik = WholeBodyIK(model, spec)
+    if not isinstance(reference, ReferenceTrajectory):
+        raise ValueError(f"reference must be a ReferenceTrajectory, got {type(reference).__name__}")
+    if reference.qpos.shape[1] != model.nq:
+        raise ValueError(f"reference holds postures of {reference.qpos.shape[1]} qpos, the model has {model.nq}")
     worst_foot = worst_com = 0.0
     for qpos, feet_target, com_target in zip(reference.qpos, reference.feet, reference.com, strict=True):
         com, feet, _ = ik.frame_poses(qpos)
@@ -57,7 +79,7 @@ class ReferenceTracker:
         model: The biped's model; the reference is generated on it.
         data: The simulation whose state is measured.
         spec: Root body, foot frames (sites, or bodies) and IK joints of the biped.
-        joints: Joints whose angles are tracked (the actuated ones).
+        joints: Distinct hinge or slide joints whose angles are tracked (the actuated ones).
         gait: Gait parameters of the reference.
         dt: Control period (s); sample ``k`` is the target at ``k * dt`` after reset.
         home: Posture the reference starts from; by default the spec's keyframe (see
@@ -74,8 +96,10 @@ class ReferenceTracker:
         dt: float,
         home: np.ndarray | None = None,
     ):
-        self.joint_qpos = model.jnt_qposadr[name_ids(model, mujoco.mjtObj.mjOBJ_JOINT, joints)]  # before the IK
+        joints = checked_joints(model, joints)  # model and spec are checked too, before the IK
+        self.joint_qpos = model.jnt_qposadr[name_ids(model, mujoco.mjtObj.mjOBJ_JOINT, joints)]
         self.reference: ReferenceTrajectory = generate_reference(model, spec, gait, dt, home=home)
+        self._model_sizes = (model.nq, model.nbody, model.nsite)
         self._root = name_id(model, mujoco.mjtObj.mjOBJ_BODY, spec.root_body)
         self._feet = [FootFrame(model, name) for name in spec.feet]  # the IK's frames, so its targets apply
         self.bind(data)
@@ -96,7 +120,15 @@ class ReferenceTracker:
         self.length = n
 
     def bind(self, data: mujoco.MjData) -> None:
-        """Measure ``data`` from now on: a copy of the simulation (as unpickling makes) needs its own views."""
+        """Measure ``data`` from now on: a copy of the simulation (as unpickling makes) needs its own views.
+
+        Raises:
+            ValueError: If ``data`` is not an ``MjData`` of the tracker's model (by its sizes).
+        """
+        if not isinstance(data, mujoco.MjData):
+            raise ValueError(f"data must be a mujoco.MjData, got {type(data).__name__}")
+        if (data.qpos.size, len(data.xpos), len(data.site_xpos)) != self._model_sizes:
+            raise ValueError("data is not of the tracker's model: its qpos, bodies or sites differ in number")
         # Live views (MjData's buffers never move) whose concatenation is a measurement.
         self._views = (
             data.subtree_com[self._root],

@@ -36,15 +36,17 @@ REBUILD_COMMAND = "python -m bh_dyn_env.reference --rebuild-cache"
 IK_TOLERANCE = 1e-6
 
 _ARRAYS = ("com", "feet", "qpos", "stance", "stride")
+_KINDS = {"b": "bools", "fiu": "real numbers"}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ReferenceTrajectory:
     """Reference CoM, feet and posture every ``dt`` seconds, from rest in the home posture.
 
     Samples ``periodic_start`` to ``periodic_start + period - 1`` form one gait period (two
     steps); :meth:`extended` repeats it, shifted by ``stride`` each time. The arrays are
-    read-only: one trajectory serves every environment of a process that asks for it.
+    read-only: one trajectory serves every environment of a process that asks for it. Two
+    trajectories are equal when all their fields are, as after :meth:`save` and :meth:`load`.
 
     Attributes:
         dt: Sampling period (s).
@@ -75,6 +77,42 @@ class ReferenceTrajectory:
             view = np.asarray(getattr(self, name)).view()
             view.setflags(write=False)
             object.__setattr__(self, name, view)
+        self._check()
+
+    def _check(self) -> None:
+        """A ValueError naming the first field that no trajectory has (as an edited archive may hold): the
+        step would index or extend it wrongly, or take NaN for a target."""
+        if not (is_finite_number(self.dt) and self.dt > 0):
+            raise ValueError(f"ReferenceTrajectory.dt must be a positive number, got {self.dt!r}")
+        for name, least in (("periodic_start", 0), ("period", 1), ("root_qpos", 0)):
+            value = getattr(self, name)
+            if not (is_integer(value) and value >= least):
+                raise ValueError(f"ReferenceTrajectory.{name} must be an integer of at least {least}, got {value!r}")
+        if not isinstance(self.key, str):
+            raise ValueError(f"ReferenceTrajectory.key must be a str, got {self.key!r}")
+        n = self.com.shape[0] if self.com.ndim else 0
+        nq = self.qpos.shape[-1] if self.qpos.ndim == 2 else None
+        layouts = {"com": ((n, 3), "(n, 3)"), "feet": ((n, 2, 3), "(n, 2, 3)"), "qpos": ((n, nq), "(n, nq)"),
+                   "stance": ((n, 2), "(n, 2)"), "stride": ((3,), "(3,)")}  # fmt: skip
+        for name, (shape, text) in layouts.items():
+            array, kinds = getattr(self, name), "b" if name == "stance" else "fiu"
+            if n < 1 or array.shape != shape or array.dtype.kind not in kinds:
+                raise ValueError(
+                    f"ReferenceTrajectory.{name} must be an array of {_KINDS[kinds]} of shape {text}, for the n >= 1 "
+                    f"samples of com, got shape {array.shape} of {array.dtype}"
+                )
+            if kinds != "b" and not np.isfinite(array).all():
+                raise ValueError(f"ReferenceTrajectory.{name} must be finite")
+        if self.root_qpos + 3 > nq:
+            raise ValueError(f"ReferenceTrajectory.root_qpos={self.root_qpos} leaves no root position in {nq} qpos")
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, ReferenceTrajectory):
+            return NotImplemented
+        return all(np.array_equal(getattr(self, f.name), getattr(other, f.name)) for f in dataclasses.fields(self))
+
+    def __hash__(self) -> int:
+        return hash((self.key, len(self)))
 
     def __len__(self) -> int:
         return len(self.com)
@@ -86,6 +124,11 @@ class ReferenceTrajectory:
         if n <= len(self):
             fields = {name: getattr(self, name)[:n] for name in ("com", "feet", "qpos", "stance")}
             return dataclasses.replace(self, **fields)
+        if len(self) < self.periodic_start + self.period:  # cut from a longer one by this method
+            raise ValueError(
+                f"this trajectory of {len(self)} samples holds no whole period (samples {self.periodic_start} to "
+                f"{self.periodic_start + self.period - 1}) to repeat; extend the trajectory it was cut from"
+            )
         k = np.arange(n)
         wraps = np.maximum(k - self.periodic_start, 0) // self.period
         index = k - wraps * self.period
@@ -156,6 +199,7 @@ class ReferenceTrajectory:
 
 def home_qpos(model: mujoco.MjModel, spec: BipedSpec) -> np.ndarray:
     """The home posture: the spec's keyframe, or ``qpos0`` without one."""
+    check_model_and_spec(model, spec)
     if spec.keyframe is None:
         return model.qpos0.copy()
     key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, spec.keyframe)
