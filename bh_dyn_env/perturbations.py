@@ -56,6 +56,8 @@ class _SeededWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def _reseed(self, seed: int | None) -> None:
         if seed is not None:
+            # Gymnasium's refusal of a bad seed, before a perturbation touches the model.
+            gym.utils.seeding.np_random(seed)
             self._rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=self._stream))
 
     def _sample(self, scale: Scale, size: int | None = None) -> float | np.ndarray:
@@ -117,8 +119,9 @@ class Push(_SeededWrapper):
 
     def step(self, action):
         if not (self._steps and self._steps % self._every == 0):
-            self._steps += 1
-            return self.env.step(action)
+            result = self.env.step(action)
+            self._steps += 1  # after the step: a refused one does not bring the kick forward
+            return result
         if self._angle is None:  # drawn once per kick, also when a step that should land it fails
             self._angle = self._rng.uniform(0, 2 * math.pi)
         qvel = self.env.unwrapped.data.qvel

@@ -127,9 +127,11 @@ def test_push_kicks_root_velocity_by_speed():
     assert np.linalg.norm(first_kick(pushed, twin)[:2]) == pytest.approx(0.7)
 
 
-def test_a_refused_step_lands_no_kick():
+@pytest.mark.parametrize("refused", [3, 1])
+def test_a_refused_step_lands_no_kick(refused):
     """A step the env refuses (a NaN action) neither kicks nor counts: the next step lands the same kick, so the
-    run goes on as if the bad call never happened. The kick stayed in the state, and every later one came late."""
+    run goes on as if the bad call never happened. At the step of a kick (3), the kick stayed in the state, and
+    every later one came late; at another step (1), every later kick came a step early."""
     nan = np.full(14, np.nan, dtype=np.float32)
     zero = np.zeros(14, dtype=np.float32)
     runs = []
@@ -137,7 +139,7 @@ def test_a_refused_step_lands_no_kick():
         env = Push(gym.make("bh-dyn-v0"), speed=1.0, interval=0.03)  # a kick every 3 steps
         env.reset(seed=0)
         for k in range(10):
-            if refuse_one and k == 3:  # the step that should land the first kick
+            if refuse_one and k == refused:
                 qvel = env.unwrapped.data.qvel.copy()
                 with pytest.raises(ValueError, match="action must be finite"):
                     env.step(nan)
@@ -145,6 +147,22 @@ def test_a_refused_step_lands_no_kick():
             env.step(zero)
         runs.append(env.unwrapped.data.qvel.copy())
     np.testing.assert_array_equal(*runs)
+
+
+@pytest.mark.parametrize("name", WRAPPERS)
+@pytest.mark.parametrize(
+    "seed, message", [(-1, "greater or equal to zero"), (1.5, "python integer"), (np.int64(4), "python integer")]
+)
+def test_a_bad_seed_is_refused_before_the_model_changes(name, seed, message):
+    """A seed Gymnasium refuses gets its error from every perturbation, before any changes the model: NumPy's
+    own errors came first, and for a NumPy integer MassScale had rescaled the model when the env refused it."""
+    env = make(name)
+    model = env.unwrapped.model
+    before = [field.copy() for field in (model.body_mass, model.geom_friction, model.hfield_data)]
+    with pytest.raises(gym.error.Error, match=f"Seed must be .*{message}"):
+        env.reset(seed=seed)
+    for field, was in zip((model.body_mass, model.geom_friction, model.hfield_data), before, strict=True):
+        np.testing.assert_array_equal(field, was)
 
 
 def test_friction_and_mass_scale_model_fields():
