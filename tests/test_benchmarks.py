@@ -11,6 +11,7 @@ import os
 import shutil
 import subprocess
 import sys
+import warnings
 from functools import cache
 from pathlib import Path
 
@@ -262,6 +263,29 @@ def test_front_indicators_leave_dominated_points_out():
     assert result.cardinality == 2
     assert result.hypervolume == pytest.approx(3 * 1 + 1 * 3 - 1 * 1)  # the union of the two boxes from (0, 0)
     assert result.expected_utility == pytest.approx((3 + 2 + 3) / 3)  # best of the two per weight, averaged
+
+
+def test_points_below_the_reference_point_are_warned_about_once():
+    """Front points that do not dominate the reference point add no hypervolume: the evaluator warns once per
+    run, as a given front.ref_point above the returns made every hypervolume 0 without a word."""
+    import mo_gymnasium as mo_gym
+
+    load_script("exp4_sac_vs_capql")
+    from harness.pareto import FrontEvaluator
+    from harness.spec import FrontSpec
+
+    def evaluator(ref_point):
+        spec = FrontSpec(((1.0, 0.0),), 1, 10, ((1.0, 0.0), (0.0, 1.0)), ref_point, ("a", "b"))
+        return FrontEvaluator(spec, lambda: mo_gym.make("mo-mountaincarcontinuous-v0"), seed=0)
+
+    points = [((1.0, 0.0), np.array([3.0, 1.0])), ((0.0, 1.0), np.array([1.0, 3.0]))]
+    above, below = evaluator((2.0, 0.0)), evaluator((0.0, 0.0))
+    with pytest.warns(UserWarning, match=r"front points \[\[1.0, 3.0\]\] do not dominate the reference point"):
+        assert above._indicators(points, seconds=0.0).hypervolume == pytest.approx(1.0)  # (3, 1)'s box alone
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        above._indicators(points, seconds=0.0)  # once per run
+        below._indicators(points, seconds=0.0)  # every point above it: no warning
 
 
 @pytest.mark.parametrize("added", [3, 7])  # a buffer not yet full, and one that wrapped round
@@ -587,6 +611,13 @@ def test_report_without_an_arms_timing(smoke_root, tmp_path):
         # Accepted before: front points below the default floors add no hypervolume; a point counted twice.
         (["--env-kwargs", '{"robustness_reward_weight": 200}'], "front.ref_point is needed: the default reference"),
         (["--front.weights", "0.5,0.5,0", "0.5,0.5,0.0"], "front.weights: '0.5,0.5,0.0' is given twice"),
+        # Accepted before, and every run failed: at CAPQL's first update, at W&B's start.
+        (["--capql.buffer-size", "16"], "capql.buffer_size (16) must be at least capql.batch_size (32)"),
+        (["--wandb-project-name", "a/b"], "wandb_project_name: Invalid project name 'a/b'"),
+        (["--wandb-project-name", ""], "wandb_project_name must not be empty"),
+        # pymoo's "argmax of an empty sequence" before, or minutes of generating weights.
+        (["--front.eu-weights", "20000"], "front.eu_weights (20000) must be at most 500"),
+        (["--front.n-weights", "501", "--front.max-cost", "1e9"], "front.n_weights (501) must be at most 500"),
     ],
 )
 def test_bad_options_are_named(arguments, message, capsys, tmp_path):
@@ -664,6 +695,34 @@ def test_an_output_dir_under_a_file_is_named(capsys, tmp_path):
         assert status == 2
         assert f"{str(tmp_path / 'afile')!r} is a file" in capsys.readouterr().err
     assert [p.name for p in tmp_path.iterdir()] == ["afile"]
+
+
+def test_an_output_dir_that_cannot_be_made_is_named(capsys, tmp_path, monkeypatch):
+    """A folder the system refuses to make (no permission, a read-only disk) ends with the scripts' error line
+    and status 2, not a traceback."""
+    module = load_script("exp4_sac_vs_capql")
+    from harness.cli import main
+
+    def refuse(self, *args, **kwargs):
+        raise PermissionError(13, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "mkdir", refuse)
+    status = main(module.Args, module.PRESETS, module.build, ["--preset", "smoke", "--output-dir", str(tmp_path)])
+    assert status == 2
+    assert f"output_dir {str(tmp_path)!r}: the experiment's folder cannot be made" in capsys.readouterr().err
+
+
+def test_resume_may_change_how_runs_report(smoke_root, tmp_path):
+    """The W&B options are the resumed runs' to change, like the workers: a W&B run gets its kept history again.
+    A project name W&B refuses was saved, failed every run, and could not be changed on resume."""
+    folder = smoke_copy("exp4_sac_vs_capql", smoke_root, tmp_path)
+    module = load_script("exp4_sac_vs_capql")
+    from harness.config import parse
+
+    changes = ["--wandb-mode", "disabled", "--wandb-project-name", "renamed", "--wandb-entity", "team"]
+    resumed = parse(module.Args, module.PRESETS, ["--resume", str(folder), *changes])
+    resumed.check()
+    assert (resumed.wandb_mode, resumed.wandb_project_name, resumed.wandb_entity) == ("disabled", "renamed", "team")
 
 
 def test_resume_refuses_a_changed_configuration(smoke_root, tmp_path, capsys):

@@ -53,9 +53,9 @@ def main(args_type: type[Args], presets: Mapping[str, Args], build: Build, argv:
     except ValueError as error:
         print(f"{program}: error: {error}", file=sys.stderr)
         return 2
-    if args.resume is None:
-        directory.mkdir(parents=True)
     try:
+        if args.resume is None:
+            _make_folder(directory, args.output_dir)
         lock = _lock(directory)
     except ValueError as error:
         print(f"{program}: error: {error}", file=sys.stderr)
@@ -72,6 +72,14 @@ def main(args_type: type[Args], presets: Mapping[str, Args], build: Build, argv:
     print("\n" + report.table + "\n")
     print("Results: " + ", ".join(str(path) for path in report.files))
     return _conclude(experiment, results, sys.argv[0])
+
+
+def _make_folder(directory: Path, output_dir: Path) -> None:
+    """Make the experiment's folder, or a ValueError naming ``output_dir`` (read-only, no permission)."""
+    try:
+        directory.mkdir(parents=True)
+    except OSError as error:
+        raise ValueError(f"output_dir {str(output_dir)!r}: the experiment's folder cannot be made ({error})") from None
 
 
 def _lock(directory: Path) -> IO[str]:

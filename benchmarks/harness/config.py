@@ -34,11 +34,15 @@ Args = TypeVar("Args", bound="ExperimentArgs")
 # Runs reseed NumPy with seed + steps on resume, and evaluations with seed + an offset: half of
 # NumPy's 2**32 seeds leaves room for both.
 MAX_SEED = 2**31 - 1
+# Most equally spaced weight vectors of an evaluation: generated once, in about 10 s for 500 on three objectives.
+MAX_SPACED_WEIGHTS = 500
 
 # Options that change how a run executes or is reported, not what it computes: --resume may change them.
+# A resumed run's W&B run gets its kept history again (RunLogger), so the W&B options are among them.
 EXECUTION_FIELDS = frozenset(
-    {"resume", "output_dir", "workers", "backend", "ray_address", "progress", "final_window", "plot_points"}
-)
+    {"resume", "output_dir", "workers", "backend", "ray_address", "progress", "final_window", "plot_points",
+     "wandb_mode", "wandb_project_name", "wandb_entity"}
+)  # fmt: skip
 
 
 @dataclass
@@ -165,11 +169,12 @@ class CAPQLConfig:
         _positive_int("capql.num_q_nets", self.num_q_nets)
         _non_negative("capql.alpha", self.alpha)
         _positive_int("capql.gradient_updates", self.gradient_updates)
-        if self.learning_starts < self.batch_size:
-            raise ValueError(
-                f"capql.learning_starts ({self.learning_starts}) must be at least capql.batch_size "
-                f"({self.batch_size}): morl-baselines CAPQL samples a full batch at its first update"
-            )
+        for name in ("learning_starts", "buffer_size"):  # CAPQL samples a batch without replacement
+            if getattr(self, name) < self.batch_size:
+                raise ValueError(
+                    f"capql.{name} ({getattr(self, name)}) must be at least capql.batch_size ({self.batch_size}): "
+                    "morl-baselines CAPQL samples a full batch of distinct transitions at every update"
+                )
 
 
 @dataclass
@@ -198,6 +203,13 @@ class FrontConfig:
         _positive_int("front.episodes", self.episodes)
         _positive_int("front.max_episode_steps", self.max_episode_steps)
         _positive_int("front.eu_weights", self.eu_weights)
+        for name in ("n_weights", "eu_weights"):
+            if getattr(self, name) > MAX_SPACED_WEIGHTS:
+                raise ValueError(
+                    f"front.{name} ({getattr(self, name)}) must be at most {MAX_SPACED_WEIGHTS}: morl-baselines' "
+                    "equally spaced weights (pymoo's Riesz energy) take about 30 s for 1,000 on three objectives, "
+                    "and fail for 20,000"
+                )
         _positive("front.max_cost", self.max_cost)
         if self.ref_point is not None and not all(math.isfinite(v) for v in self.ref_point):
             raise ValueError(f"front.ref_point must be finite numbers, got {self.ref_point}")
@@ -337,6 +349,7 @@ class ExperimentArgs:
             raise ValueError(f"plot_points must be at least 2, got {self.plot_points}")
         self.parsed_env_kwargs()
         self.budget.check()
+        _check_wandb_project(self.wandb_project_name)
         if self.wandb_mode == "online" and not _wandb_credentials():
             raise ValueError(
                 "wandb_mode online needs W&B credentials (wandb login, or WANDB_API_KEY); "
@@ -409,6 +422,18 @@ def _wandb_credentials() -> bool:
         return bool(wandb.login(prompt=False, verify=False))
     except wandb.errors.Error as error:  # e.g. a WANDB_API_KEY of the wrong form
         raise ValueError(f"wandb_mode online: W&B refuses the credentials it finds: {error}") from None
+
+
+def _check_wandb_project(name: str) -> None:
+    """Refuse a project name W&B refuses (by its own rule), which failed every run at its start."""
+    import wandb
+
+    if not name:
+        raise ValueError("wandb_project_name must not be empty")
+    try:
+        wandb.Settings(project=name)
+    except wandb.errors.UsageError as error:
+        raise ValueError(f"wandb_project_name: {error}") from None
 
 
 def _check_ray_address(address: str) -> None:

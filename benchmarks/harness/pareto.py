@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import inspect
 import time
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -160,6 +161,7 @@ class FrontEvaluator:
         dim = len(spec.ref_point)
         self._eu_weights = [np.asarray(w) for w in spec.eu_weights]
         self._uniform = np.full(dim, 1.0 / dim, dtype=np.float32)
+        self._warned_ref_point = False
 
     def __call__(self, agent: Any, multi_objective: bool) -> FrontResult:
         """Evaluate a morl-baselines agent over the weights, or an SB3 model at one point."""
@@ -182,6 +184,7 @@ class FrontEvaluator:
         from morl_baselines.common.performance_indicators import cardinality, expected_utility, hypervolume
 
         vectors = np.array([values for _, values in returns], dtype=float)
+        self._warn_if_below_ref_point(vectors)
         # The mask behind morl-baselines' filter_pareto_dominated, which takes a lone point as is.
         on_front = get_non_pareto_dominated_inds(vectors) if len(vectors) > 1 else np.ones(1, dtype=bool)
         front = list(vectors[on_front])
@@ -196,6 +199,19 @@ class FrontEvaluator:
             cardinality=int(cardinality(front)),
             seconds=seconds,
         )
+
+    def _warn_if_below_ref_point(self, vectors: np.ndarray) -> None:
+        """Warn, once, of points that do not strictly dominate the reference point: they add no hypervolume,
+        which a given ``front.ref_point`` above the returns would make 0 in every evaluation, without a word."""
+        outside = ~(vectors > np.asarray(self.spec.ref_point)).all(axis=1)
+        if outside.any() and not self._warned_ref_point:
+            self._warned_ref_point = True
+            warnings.warn(
+                f"front points {vectors[outside].round(3).tolist()} do not dominate the reference point "
+                f"{list(self.spec.ref_point)}, so they add no hypervolume; a front.ref_point must lie below every "
+                "return",
+                stacklevel=3,
+            )
 
     def close(self) -> None:
         self._env.close()
