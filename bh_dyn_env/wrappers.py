@@ -126,7 +126,7 @@ def _as_spec(spec: BipedSpec | dict) -> BipedSpec:
             raise ValueError(f"spec has no field {', '.join(sorted(unknown))}")
         missing = [f.name for f in dataclasses.fields(BipedSpec) if f.name not in spec and _required(f)]
         if missing:
-            raise ValueError(f"spec lacks the field {', '.join(missing)}, got {spec!r}")
+            raise ValueError(f"spec lacks {', '.join(missing)}, which a BipedSpec requires, got {spec!r}")
         return BipedSpec(**spec)
     if not isinstance(spec, BipedSpec):
         raise ValueError(f"spec must be a BipedSpec or a dict of its fields, got {spec!r}")
@@ -134,6 +134,7 @@ def _as_spec(spec: BipedSpec | dict) -> BipedSpec:
 
 
 def _required(field: dataclasses.Field) -> bool:
+    """Whether a dataclass field has no default."""
     return field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING
 
 

@@ -591,6 +591,8 @@ def test_a_tracker_names_joints_and_data_it_cannot_measure(bh_model):
     for joints, message in bad_joints:
         with pytest.raises(ValueError, match=message):
             ReferenceTracker(bh_model, mujoco.MjData(bh_model), robot.BIPED_SPEC, joints, GaitParameters(), DT)
+    with pytest.raises(ValueError, match="model must be a mujoco.MjModel, got str"):  # pybind's TypeError before
+        ReferenceTracker("scene.xml", None, robot.BIPED_SPEC, robot.ACTUATED_JOINTS, GaitParameters(), DT)
     humanoid_data = mujoco.MjData(humanoid_model.build_model())
     for data, message in ((None, "data must be a mujoco.MjData, got NoneType"), (humanoid_data, "not of the tracker")):
         with pytest.raises(ValueError, match=message):

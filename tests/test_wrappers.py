@@ -370,7 +370,7 @@ def test_tracking_wrapper_arguments_are_validated():
         LIPMTrackingReward(gym.make("Humanoid-v5"), spec, gait, home=np.zeros(5))
     with pytest.raises(ValueError, match="spec"):
         LIPMTrackingReward(gym.make("Humanoid-v5"), None, gait)
-    with pytest.raises(ValueError, match="spec lacks the field feet, leg_joints, got {'root_body': 'torso'}"):
+    with pytest.raises(ValueError, match="spec lacks feet, leg_joints, which a BipedSpec requires"):
         LIPMTrackingReward(gym.make("Humanoid-v5"), {"root_body": "torso"}, gait)  # a TypeError before
     with pytest.raises(ValueError, match="gait"):
         LIPMTrackingReward(gym.make("Humanoid-v5"), spec, 0.4)

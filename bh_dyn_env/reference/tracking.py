@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from bh_dyn_env.reference.ik import BipedSpec, FootFrame, WholeBodyIK
+from bh_dyn_env.reference.ik import BipedSpec, FootFrame, WholeBodyIK, check_model_and_spec
 from bh_dyn_env.reference.lipm import GaitParameters
 from bh_dyn_env.reference.trajectory import ReferenceTrajectory, generate_reference
 
@@ -96,7 +96,8 @@ class ReferenceTracker:
         dt: float,
         home: np.ndarray | None = None,
     ):
-        joints = checked_joints(model, joints)  # model and spec are checked too, before the IK
+        check_model_and_spec(model, spec)
+        joints = checked_joints(model, joints)  # before the IK, which takes longer
         self.joint_qpos = model.jnt_qposadr[name_ids(model, mujoco.mjtObj.mjOBJ_JOINT, joints)]
         self.reference: ReferenceTrajectory = generate_reference(model, spec, gait, dt, home=home)
         self._model_sizes = (model.nq, model.nbody, model.nsite)
