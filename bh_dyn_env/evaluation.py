@@ -36,6 +36,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.registration import find_highest_version, get_env_id, parse_env_id
 
 import bh_dyn_env  # noqa: F401  (registers the environments)
 from bh_dyn_env._checks import is_integer, mujoco_base, refuse_masked
@@ -96,6 +97,7 @@ def _action_noise(sigma: float) -> Callable[[gym.Env], gym.Env]:
 
 # Environments built on the BH scene, for which the package ships the height-field scene.
 ROUGH_SCENE_ENVS = ("bh-dyn-v0", "mo-bh-dyn-v0")
+ROUGH_FLAT_RADIUS = 0.3
 
 
 def default_conditions(env_id: str = "bh-dyn-v0") -> tuple[Condition, ...]:
@@ -113,12 +115,28 @@ def default_conditions(env_id: str = "bh-dyn-v0") -> tuple[Condition, ...]:
         Condition("actuator_noise_0.1", "actuator noise, 10% of the torque half-range", _action_noise(0.1)),
         Condition("obs_noise_0.05", "observation noise, std 0.05", lambda env: ObservationNoise(env, sigma=0.05)),
     )
-    if env_id.split(":")[-1] not in ROUGH_SCENE_ENVS:  # "bh_dyn_env:bh-dyn-v0" too
+    if _registered_id(env_id) not in ROUGH_SCENE_ENVS:
         return conditions
+    # Level ground under the standing robot only (its soles reach 0.25 m from the origin), so that a policy
+    # meets the bumps within its first steps; RoughTerrain's default keeps 0.8 m level.
     rough = Condition(
-        "rough_0.03", "bumps up to 3 cm", lambda env: RoughTerrain(env, height=0.03), {"xml_file": "scene_rough.xml"}
+        "rough_0.03",
+        f"bumps up to 3 cm, beyond {ROUGH_FLAT_RADIUS} m of level ground",
+        lambda env: RoughTerrain(env, height=0.03, flat_radius=ROUGH_FLAT_RADIUS),
+        {"xml_file": "scene_rough.xml"},
     )
     return (*conditions, rough)
+
+
+def _registered_id(env_id: str) -> str:
+    """The id ``gym.make`` makes for ``env_id``: "bh_dyn_env:bh-dyn-v0" (whose module it imports) and the
+    unversioned "bh-dyn" make "bh-dyn-v0". A malformed id is returned as given, for make's error to name."""
+    env_id = _checked_env_id(env_id).split(":")[-1]
+    try:
+        namespace, name, version = parse_env_id(env_id)
+    except gym.error.Error:
+        return env_id
+    return get_env_id(namespace, name, find_highest_version(namespace, name) if version is None else version)
 
 
 def as_policy(policy: Any, weights: Sequence[float] | None = None) -> Policy:
@@ -137,6 +155,9 @@ def as_policy(policy: Any, weights: Sequence[float] | None = None) -> Policy:
         return lambda obs: policy.eval(obs, w)
     if hasattr(policy, "predict"):
         return lambda obs: policy.predict(obs, deterministic=True)[0]
+    baseline = next((name for name, b in BASELINES.items() if policy is b.make), None)
+    if baseline is not None:  # it would be called with observations for an env
+        raise ValueError(f"{policy.__name__} builds a policy for an env: pass BASELINES[{baseline!r}] to evaluate")
     if callable(policy):
         return policy
     raise ValueError(f"policy must be an SB3 model, a morl-baselines agent with weights, or a callable, got {policy!r}")
@@ -149,7 +170,8 @@ def zero_policy(env: gym.Env) -> Policy:
 
 
 def random_policy(env: gym.Env, seed: int = 0) -> Policy:
-    """Uniform random actions, seeded."""
+    """Uniform random actions from the env's action space, seeded with ``seed``; :func:`evaluate` reseeds
+    the space with each episode's reset seed, so an episode's actions depend on its seed alone."""
     env.action_space.seed(seed)
     return lambda obs: env.action_space.sample()
 
@@ -248,13 +270,20 @@ class ConditionResult:
 
 @dataclass(frozen=True)
 class RobustnessReport:
-    """The result of :func:`evaluate`: one :class:`ConditionResult` per condition."""
+    """The result of :func:`evaluate`: one :class:`ConditionResult` per condition, and what set them up.
+
+    Attributes:
+        weights: The preference weights given for a multi-objective agent, else ``None``.
+        env_kwargs: The keywords every environment was made with.
+    """
 
     env_id: str
     policy: str
     max_steps: int
     seeds: tuple[int, ...]
     conditions: tuple[ConditionResult, ...]
+    weights: tuple[float, ...] | None = None
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -262,6 +291,8 @@ class RobustnessReport:
             "policy": self.policy,
             "max_steps": self.max_steps,
             "seeds": list(self.seeds),
+            "weights": None if self.weights is None else list(self.weights),
+            "env_kwargs": dict(self.env_kwargs),
             "conditions": {
                 c.name: {
                     "description": c.description,
@@ -274,7 +305,8 @@ class RobustnessReport:
 
     def save_json(self, path: str | Path) -> Path:
         path = Path(path)
-        path.write_text(json.dumps(self.to_dict(), indent=2))
+        # An env keyword JSON cannot hold (a GaitParameters) is written as its repr.
+        path.write_text(json.dumps(self.to_dict(), indent=2, default=repr))
         return path
 
     def table(self) -> str:
@@ -332,6 +364,7 @@ class RobustnessReport:
 def _run_episode(env: gym.Env, policy: Policy, seed: int, max_steps: int) -> EpisodeResult:
     base = env.unwrapped
     obs, info = env.reset(seed=seed)
+    env.action_space.seed(seed)  # a policy sampling the space (the random baseline) then acts alike for a seed
     forward = np.asarray(base.biped_spec.forward, dtype=float)
     weight = base.robot_weight
     n_joints = len(info["reference_joints"])
@@ -399,6 +432,9 @@ def evaluate(
             or action space (an SB3 model's) of another shape than the env's. All before any
             episode runs.
     """
+    env_id = _checked_env_id(env_id)
+    if policy_name is not None and not isinstance(policy_name, str):
+        raise ValueError(f"policy_name must be a str, got {policy_name!r}")
     conditions = default_conditions(env_id) if conditions is None else tuple(conditions)
     seeds = _checked_seeds(seeds)
     if not (is_integer(max_steps) and max_steps >= 1):
@@ -415,16 +451,25 @@ def evaluate(
         for condition, env in zip(conditions, envs, strict=True):
             _warn_if_never_pushed(env, condition.name, max_steps)
         check_policy(policy, envs[0], env_id)
+        checked = None
         if weights is not None:  # as many as the env's objectives, or else the agent's
             dim = getattr(envs[0].unwrapped, "reward_dim", getattr(policy, "reward_dim", None))
-            weights = _checked_weights(weights, dim)
-        acts = [_make_policy(policy, env, weights) for env in envs]
+            checked = _checked_weights(weights, dim)
+        acts = [_make_policy(policy, env, checked) for env in envs]
         for condition, env, act in zip(conditions, envs, acts, strict=True):
             episodes = tuple(_run_episode(env, act, seed, max_steps) for seed in seeds)
             results.append(ConditionResult(condition.name, condition.description, episodes))
     if policy_name is None:
         policy_name = policy.name if isinstance(policy, Baseline) else type(policy).__name__
-    return RobustnessReport(env_id, policy_name, max_steps, seeds, tuple(results))
+    given = None if weights is None else tuple(float(w) for w in np.asarray(weights))  # not float32's rounding
+    return RobustnessReport(env_id, policy_name, max_steps, seeds, tuple(results), given, dict(env_kwargs))
+
+
+def _checked_env_id(env_id: object) -> str:
+    """``env_id`` itself, or a ValueError for one that is no str (an EnvSpec ran, and the report failed to save)."""
+    if not isinstance(env_id, str):
+        raise ValueError(f"env_id must be the id of a registered environment, a str, got {env_id!r}")
+    return env_id
 
 
 def _condition_env(env_id: str, condition: Condition, env_kwargs: Mapping[str, Any], max_steps: int) -> gym.Env:

@@ -27,6 +27,7 @@ from bh_dyn_env.evaluation import (
 )
 from bh_dyn_env.evaluation import main as evaluation_main
 from bh_dyn_env.perturbations import FrictionScale, MassScale, ObservationNoise, Push, RoughTerrain
+from bh_dyn_env.reference import GaitParameters
 
 
 def trajectory(env: gym.Env, seed: int, steps: int = 40) -> np.ndarray:
@@ -268,6 +269,38 @@ def test_random_baseline_is_seeded():
 
     np.testing.assert_array_equal(actions(0), actions(0))
     assert not np.allclose(actions(0), actions(1))
+
+
+def test_random_baseline_episodes_depend_on_their_seed_alone():
+    """Under evaluate, the random baseline's episode of a seed is the same whichever seeds ran before it: its
+    generator was seeded once per condition, and seed 1's episode changed with the list of seeds."""
+    nominal = default_conditions()[:1]
+
+    def episodes(seeds):
+        report = evaluate(BASELINES["random"], conditions=nominal, seeds=seeds, max_steps=60)
+        return {e.seed: (e.steps, e.energy) for e in report.conditions[0].episodes}
+
+    both, alone, reversed_ = episodes((0, 1)), episodes((1,)), episodes((1, 0))
+    assert both[1] == alone[1] == reversed_[1] and both[0] == reversed_[0]
+    assert both[0] != both[1]
+
+
+def test_the_rough_condition_puts_bumps_within_the_first_steps():
+    """rough_0.03 keeps level only the ground the robot stands on: 0.3 m to 0.5 m ahead of the start it has
+    bumps. RoughTerrain's default 0.8 m of level ground was never left by policies that fall within a few steps."""
+    rough = next(c for c in default_conditions() if c.name == "rough_0.03")
+    assert "beyond 0.3 m of level ground" in rough.description
+    env = rough.wrap(gym.make("bh-dyn-v0", **rough.env_kwargs))
+    env.reset(seed=0)
+    model = env.unwrapped.model
+    h = model.hfield("terrain").id
+    nrow, ncol, (rx, ry, elevation, _) = model.hfield_nrow[h], model.hfield_ncol[h], model.hfield_size[h]
+    heights = model.hfield_data[model.hfield_adr[h] :][: nrow * ncol].reshape(nrow, ncol) * elevation
+    cx, cy = model.geom("floor").pos[:2]  # the height field's geom
+    x, y = cx + np.linspace(-rx, rx, ncol), cy + np.linspace(-ry, ry, nrow)
+    ahead = heights[(y > 0.3) & (y < 0.5)][:, np.abs(x) < 0.3]  # along the walking direction, +y
+    standing = heights[np.abs(y) < 0.25][:, np.abs(x) < 0.25]
+    assert ahead.max() > 0.005 and np.all(standing == 0.0)
 
 
 def test_rough_terrain_redraws_in_an_open_renderer():
@@ -586,8 +619,10 @@ def test_conditions_for_other_bipeds_skip_the_bh_rough_scene():
     with pytest.warns(UserWarning, match="kicks every 133 steps, but max_steps=20"):  # 2 s of 0.015 s steps
         report = evaluate(BASELINES["zero"], env_id="humanoid-lipm-v0", seeds=(0,), max_steps=20)
     assert {c.name for c in report.conditions} == names
-    prefixed = {c.name for c in default_conditions("bh_dyn_env:bh-dyn-v0")}  # the form that imports the package
-    assert "rough_0.03" in prefixed and prefixed == {c.name for c in default_conditions("bh-dyn-v0")}
+    every = {c.name for c in default_conditions("bh-dyn-v0")}
+    # The form that imports the package, and the unversioned ids gym.make resolves (they lost rough ground).
+    for env_id in ("bh_dyn_env:bh-dyn-v0", "bh-dyn", "mo-bh-dyn"):
+        assert {c.name for c in default_conditions(env_id)} == every, env_id
 
 
 def test_evaluate_argument_errors():
@@ -630,12 +665,40 @@ def test_evaluate_argument_errors():
         ({"conditions": [Condition("a", None)]}, "and its description a string"),
         ({"conditions": [Condition("a", "", env_kwargs=[("frame_skip", 5)])]}, "condition 'a''s env_kwargs must be a"),
         ({"conditions": [Condition("push", "", wrap=lambda env: None)]}, "its wrap returned None, not an environment"),
+        # An EnvSpec or a Path ran every episode, and the report then failed to save.
+        ({"env_id": gym.spec("bh-dyn-v0")}, "env_id must be the id of a registered environment, a str"),
+        ({"env_id": None}, "env_id must be the id"),  # an AttributeError before
+        ({"policy_name": Path("models/sac.zip")}, "policy_name must be a str"),
     ],
 )
 def test_evaluate_refuses_what_it_would_silently_change(arguments, message):
     """Arguments evaluate() used to truncate, count twice, ignore or override are named instead."""
     with pytest.raises(ValueError, match=message):
         evaluate(BASELINES["zero"], **{"max_steps": 5, **arguments})
+
+
+def test_a_baseline_factory_is_named():
+    """zero_policy and its kin build a policy for an env; given as the policy, they failed at the first step."""
+    from bh_dyn_env.evaluation import hold_policy, random_policy, zero_policy
+
+    for factory, name in ((zero_policy, "zero"), (random_policy, "random"), (hold_policy, "hold")):
+        with pytest.raises(ValueError, match=rf"{factory.__name__} builds a policy for an env: .*\['{name}'\]"):
+            evaluate(factory, conditions=default_conditions()[:1], seeds=(0,), max_steps=5)
+
+
+def test_the_report_records_weights_and_env_kwargs(tmp_path):
+    """Reports of one agent under other weights or env keywords tell themselves apart, in Python and JSON; a
+    keyword JSON cannot hold is written as its repr."""
+    gait = GaitParameters(step_length=0.3)
+    report = evaluate(
+        WeightedAgent(), env_id="mo-bh-dyn-v0", conditions=default_conditions()[:1], seeds=(0,), max_steps=5,
+        weights=np.array([0.8, 0.1, 0.1]), env_kwargs={"use_reference": False, "gait": gait},
+    )  # fmt: skip
+    assert report.weights == (0.8, 0.1, 0.1) and report.env_kwargs == {"use_reference": False, "gait": gait}
+    saved = json.loads(report.save_json(tmp_path / "r.json").read_text())
+    assert saved["weights"] == [0.8, 0.1, 0.1] and saved["env_kwargs"] == {"use_reference": False, "gait": repr(gait)}
+    plain = evaluate(BASELINES["zero"], conditions=default_conditions()[:1], seeds=(0,), max_steps=5)
+    assert plain.to_dict()["weights"] is None and plain.to_dict()["env_kwargs"] == {}
 
 
 def test_evaluate_checks_every_condition_before_any_episode():
