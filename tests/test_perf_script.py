@@ -76,7 +76,8 @@ def test_memory_script_reports_growth(tmp_path):
 
 
 def test_reference_accuracy_script():
-    """benchmarks/reference_accuracy.py reports each registered env's replay errors and margins."""
+    """benchmarks/reference_accuracy.py reports each registered env's replay errors and margins, and the torque
+    its stance leg needs in single support for every tracked joint."""
     import bh_dyn_env
 
     result = subprocess.run(
@@ -87,6 +88,42 @@ def test_reference_accuracy_script():
     for line in lines:
         sole = float(line.split("max sole error ")[1].split()[0])
         assert sole < 5e-3
+    torque = result.stdout.split("above the peak)")[1].strip().splitlines()
+    assert [line.split()[0] for line in torque] == list(bh_dyn_env.ENV_IDS)
+    bh = dict(re.findall(r"(\w+) ([\d.]+) \(\d+%\)", torque[0]))
+    assert set(bh) == {"hip_roll", "hip_yaw", "hip_pitch", "knee", "knee_passive", "ankle_roll", "ankle_pitch"}
+
+
+def test_stance_forces_reproduce_the_motion():
+    """The joint forces and sole wrench of reference_accuracy's inverse dynamics, applied in a forward step,
+    give back the accelerations they were computed for (contacts off, as there)."""
+    import copy
+
+    import gymnasium as gym
+    import mujoco
+    import numpy as np
+    import reference_accuracy
+
+    from bh_dyn_env.reference.ik import FootFrame
+
+    base = gym.make("bh-dyn-v0").unwrapped
+    model = copy.deepcopy(base.model)
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    data, reference = mujoco.MjData(model), base.reference
+    qvel, qacc = reference_accuracy.reference_rates(model, reference)
+    k = int(np.flatnonzero(reference.stance.sum(axis=1) == 1)[20])  # in the first single support: the right foot
+    assert reference.stance[k].tolist() == [True, False]
+    foot = FootFrame(model, base.biped_spec.feet[0])
+    data.qpos[:], data.qvel[:], data.qacc[:] = reference.qpos[k], qvel[k], qacc[k]
+    forces, wrench = reference_accuracy.stance_forces(model, data, foot, base.biped_spec.root_body)
+    root = model.body_dofadr[model.body("waist").id]
+    np.testing.assert_allclose(forces[root : root + 6], 0.0, atol=1e-9)  # the root is driven by the sole only
+    jacobian = np.zeros((6, model.nv))
+    mujoco.mj_forward(model, data)
+    foot.jacobian(model, data, jacobian[:3], jacobian[3:])
+    data.qfrc_applied[:] = forces + jacobian.T @ wrench
+    mujoco.mj_forward(model, data)
+    np.testing.assert_allclose(data.qacc, qacc[k], atol=1e-6)
 
 
 def test_perf_script_runs_only_the_sections_asked_for(tmp_path):

@@ -63,6 +63,13 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     velocity where it ends (a quartic cannot match all six), so the reference CoM acceleration
     jumps by a few m/s² as each single support begins.
 
+    The reference is planned kinematically, within the joint limits but not the actuators'
+    torques: in single support its crouched, level-waist postures need more than Table II's peaks
+    at the stance knee (1.9 times its 25 N m, median over the samples), passive knee (1.6 times
+    25 N m, as the reference holds it at the spring's rest) and hip roll (1.6 times 40 N m), by
+    inverse dynamics (`python benchmarks/reference_accuracy.py`). No policy tracks it exactly:
+    the robustness term pays for coming close within the torques the robot has.
+
     ## Action Space
     The action space is a `Box(-1, 1, (14,), float32)`. An action is a normalised torque: the
     actuator's gear is its peak torque from Table II, so action $\pm 1$ gives the peak.
@@ -124,7 +131,9 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     `include_gait_phase_in_observation=True` appends $(\sin\phi, \cos\phi)$ of the reference
     gait phase, which the reward depends on but Table II leaves out. `env.observation_structure`
     gives the size of each component. `cfrc_ext` is computed after every step and at reset,
-    so the first observation holds the contact forces of the standing robot too.
+    so the first observation holds contact forces too where the reset puts the soles on the
+    floor: the home posture's stand within a micrometre above it, and the reset noise moves
+    the waist by up to 1 cm either way, so about a quarter of first observations hold none.
 
     ## Rewards
     The reward is $R = R_f + R_h + R_r + R_e + R_c$, the terms of the paper's Eq. 6 plus a
@@ -374,7 +383,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         self._ctrl_low = self.action_space.low.astype(np.float64)
         self._ctrl_high = self.action_space.high.astype(np.float64)
 
-        # The reference is generated on this model, so its targets are reachable by it.
+        # The reference is generated on this model, so its targets are within its reach (kinematically).
         self._tracker = ReferenceTracker(model, self.data, self.biped_spec, self.tracked_joints, self.gait, self._dt)
         self.reference = self._tracker.reference
         self._step_index = 0

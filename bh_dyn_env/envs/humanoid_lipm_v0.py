@@ -117,7 +117,10 @@ class HumanoidLIPMEnv(BHDynEnv):
     of 0.832 m to the walking height `com_height` 0.78 m, and a swing height of 0.08 m. Every
     duration must be a whole multiple of the control period, 0.015 s. The 5 deg adduction
     limit of the hip about $x$ bounds the lateral sway, so slower steps or other step widths
-    soon leave the legs' reach; the IK then raises an `IKError` naming what to change.
+    soon leave the legs' reach; the IK then raises an `IKError` naming what to change. As for
+    `bh-dyn-v0`, the reference is planned kinematically: in single support the stance hip about
+    $x$ and knee need more than their motors' peak torque in 13% and 35% of the samples, by
+    inverse dynamics (`python benchmarks/reference_accuracy.py`).
 
     ## Starting State
     The `home` keyframe (hips flexed 0.2 rad about $y$, knees bent 0.3 rad, soles on the floor,

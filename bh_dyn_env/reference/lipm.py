@@ -46,10 +46,11 @@ class GaitParameters:
     """Parameters of the LIPM walking gait.
 
     The defaults are the paper's (its code's T_sup, T_dbl, step, feet spacing and swing
-    height), except ``com_height``, which the paper does not state: 0.81 m is,
-    to the centimetre, the highest CoM plane at which our biped reaches 0.4 m steps within its
-    joint limits; and ``launch_duration``, ours, as the paper does not say how its gait starts
-    from rest.
+    height), except ``com_height``, which the paper does not state: 0.81 m is, to the
+    centimetre, the highest CoM plane at which our biped reaches 0.4 m steps within its joint
+    limits (the plan is kinematic: ``benchmarks/reference_accuracy.py`` prints the torque it
+    needs); and ``launch_duration``, ours, as the paper does not say how its gait starts from
+    rest.
 
     Attributes:
         step_length: Forward distance between consecutive footholds (m).
