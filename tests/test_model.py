@@ -78,6 +78,34 @@ def test_home_keyframe_stands_on_floor(bh_model):
         np.testing.assert_allclose(d.site(site).xmat.reshape(3, 3), np.eye(3), atol=1e-6)
 
 
+def test_the_legs_collide_with_each_other_not_with_themselves(bh_model):
+    """A posture within the joint ranges that crosses the shanks makes a contact between them (the legs
+    passed through each other), while a leg's links collide neither with each other nor with the waist."""
+    m = bh_model
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.key(robot.HOME_KEYFRAME).id)
+    crossed = {
+        "right_hip_roll": -0.26, "right_hip_yaw": -0.22, "right_hip_pitch": 0.85, "right_knee": 0.53,
+        "right_knee_passive": 0.19, "left_hip_roll": -0.33, "left_hip_yaw": -0.19, "left_hip_pitch": 0.64,
+    }  # fmt: skip
+    for name, angle in crossed.items():
+        low, high = m.joint(name).range
+        assert low <= angle <= high, name
+        d.qpos[m.joint(name).qposadr[0]] = angle
+    mujoco.mj_forward(m, d)
+    shanks = {m.geom("right_shank").id, m.geom("left_shank").id}
+    assert any({c.geom1, c.geom2} == shanks for c in d.contact[: d.ncon])
+    side = {g: m.geom(g).name.split("_")[0] for g in range(m.ngeom) if m.geom(g).name.startswith(("right", "left"))}
+    waist = {m.geom("pelvis").id, m.geom("torso").id}
+    for a in range(m.ngeom):
+        for b in range(m.ngeom):
+            collide = m.geom_contype[a] & m.geom_conaffinity[b] or m.geom_contype[b] & m.geom_conaffinity[a]
+            if "foot" in m.geom(a).name + m.geom(b).name:  # feet collide with everything
+                continue
+            if (a in side and side.get(b) == side[a]) or (a in waist and b in side):
+                assert not collide, (m.geom(a).name, m.geom(b).name)
+
+
 def test_pd_hold_stands_for_ten_seconds():
     """A PD hold of the home posture keeps the robot healthy for 10 s (1000 steps)."""
     env = gym.make("bh-dyn-v0")

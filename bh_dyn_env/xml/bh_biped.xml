@@ -26,8 +26,16 @@
     <default class="ankle">
       <joint armature="0.1" range="-0.9 0.9"/>
     </default>
+    <!-- A leg's links collide with the other leg's (left contype 3 meets right conaffinity 2), not with
+         their own, nor with the waist; all of them with the floor. Feet collide with either leg too, so
+         crossing steps are physical. -->
+    <default class="right_leg">
+      <geom conaffinity="2"/>
+    </default>
+    <default class="left_leg">
+      <geom contype="3"/>
+    </default>
     <default class="foot">
-      <!-- Feet also collide with the other leg, so crossing steps are physical. -->
       <geom conaffinity="1" material="foot"/>
     </default>
   </default>
@@ -46,7 +54,7 @@
       <geom name="pelvis" type="box" size="0.20 0.09 0.05" mass="6" material="torso"/>
       <geom name="torso" type="box" size="0.14 0.08 0.12" pos="0 0 0.20" mass="10" material="torso"/>
 
-      <body name="right_hip_mount" pos="0.18 0 -0.04">
+      <body name="right_hip_mount" pos="0.18 0 -0.04" childclass="right_leg">
         <geom name="right_hip_mount" type="cylinder" size="0.045 0.03" quat="0.7071068 0 0.7071068 0" mass="0.4" material="joint"/>
         <body name="right_hip_roll_link" pos="0 0 -0.03">
           <joint name="right_hip_roll" axis="0 -1 0" range="-0.35 0.35"/>
@@ -79,7 +87,7 @@
         </body>
       </body>
 
-      <body name="left_hip_mount" pos="-0.18 0 -0.04">
+      <body name="left_hip_mount" pos="-0.18 0 -0.04" childclass="left_leg">
         <geom name="left_hip_mount" type="cylinder" size="0.045 0.03" quat="0.7071068 0 0.7071068 0" mass="0.4" material="joint"/>
         <body name="left_hip_roll_link" pos="0 0 -0.03">
           <joint name="left_hip_roll" axis="0 1 0" range="-0.35 0.35"/>
@@ -121,8 +129,8 @@
   </contact>
 
   <keyframe>
-    <!-- Standing on flat feet, soles on the floor, knees slightly bent, CoM 0.86 m above the
-         middle of the soles. -->
+    <!-- Standing on flat feet, soles within a micrometre of the floor, knees slightly bent, CoM
+         0.86 m above the middle of the soles. -->
     <key name="home" qpos="0 -0.000227 1.049360 1 0 0 0
                            0 0 0.197975 0.378034 0 0 0.180059
                            0 0 0.197975 0.378034 0 0 0.180059"/>

@@ -13,6 +13,7 @@
   <asset>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.20 0.30 0.40" rgb2="0.10 0.20 0.30" width="512" height="512" mark="edge" markrgb="0.8 0.8 0.8"/>
     <material name="grid" texture="grid" texrepeat="8 64" reflectance="0.1"/>
+    <texture name="skybox" type="skybox" builtin="gradient" rgb1="0.4 0.6 0.8" rgb2="0 0 0" width="512" height="3072"/>
     <!-- 5 cm cells; stored heights are fractions of the 0.1 m elevation. -->
     <hfield name="terrain" nrow="641" ncol="81" size="2 16 0.1 0.05"/>
   </asset>
