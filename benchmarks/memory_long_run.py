@@ -64,6 +64,13 @@ def rss_mb() -> float:
     return pages * resource.getpagesize() / 2**20
 
 
+def peak_rss_mb() -> float:
+    """This process's peak resident set size (MB), from /proc: ru_maxrss would also count the peak of the
+    process that forked it (a test's, or a benchmark driver's)."""
+    with open("/proc/self/status") as status:
+        return next(int(line.split()[1]) for line in status if line.startswith("VmHWM:")) / 1024
+
+
 def main(args: Args) -> dict:
     env = gym.make(args.env_id)
     rng = np.random.default_rng(0)
@@ -100,7 +107,7 @@ def main(args: Args) -> dict:
         "seconds": time.perf_counter() - start,
         "rss_growth_mb": last["rss_mb"] - first["rss_mb"],
         "traced_growth_kb": last["traced_kb"] - first["traced_kb"],
-        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "peak_rss_mb": peak_rss_mb(),
         "readings": readings,
     }
     print(

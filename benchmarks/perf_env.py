@@ -223,7 +223,12 @@ MEMORY_CODE = """
         _, _, terminated, truncated, _ = env.step(rng.uniform(-1, 1, 14).astype(np.float32))
         if terminated or truncated:
             env.reset()
-    print(json.dumps({"peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+    try:  # VmHWM: this interpreter's own peak; Linux's ru_maxrss keeps the peak of the script that forked it
+        with open("/proc/self/status") as status:
+            peak_kb = next(int(line.split()[1]) for line in status if line.startswith("VmHWM:"))
+    except OSError:  # no /proc (macOS, whose ru_maxrss is in bytes)
+        peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(json.dumps({"peak_rss_mb": peak_kb / 1024}))
 """
 
 

@@ -75,6 +75,16 @@ def test_memory_script_reports_growth(tmp_path):
     assert figures["readings"][-1]["rss_mb"] > 0
 
 
+def test_peak_rss_is_the_measured_interpreters_own():
+    """The memory figure is the fresh interpreter's own peak: ru_maxrss, which it used to read, keeps the peak of
+    the process that forked it, and all fourteen tabled runs reported the perf script's own memory with it."""
+    import numpy as np
+
+    held = np.ones(300 * 2**20 // 8)  # 300 MB resident in the forking process
+    figure = perf_env.run_fresh(perf_env.MEMORY_CODE.replace("STEPS", "10"))["peak_rss_mb"]
+    assert 20 < figure < held.nbytes / 2**20
+
+
 def test_reference_accuracy_script():
     """benchmarks/reference_accuracy.py reports each registered env's replay errors and margins, and the torque
     its stance leg needs in single support for every tracked joint."""
