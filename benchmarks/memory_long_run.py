@@ -36,14 +36,6 @@ class Args:
     """Also write the readings to this JSON file."""
 
     def __post_init__(self) -> None:
-        try:  # gym.make, which imports the module of a "module:id"
-            probe = gym.make(self.env_id, disable_env_checker=True)
-        except (gym.error.Error, ImportError) as error:
-            raise ValueError(f"env_id: {self.env_id!r} is not a registered environment ({error})") from error
-        action_space = probe.action_space
-        probe.close()
-        if not isinstance(action_space, gym.spaces.Box):
-            raise ValueError(f"env_id: {self.env_id!r} has a {type(action_space).__name__} action space, not a Box")
         # Growth compares two readings or more, each after at least one step past the warm-up.
         if self.samples < 2:
             raise ValueError(f"samples must be at least 2, got {self.samples}")
@@ -71,8 +63,20 @@ def peak_rss_mb() -> float:
         return next(int(line.split()[1]) for line in status if line.startswith("VmHWM:")) / 1024
 
 
+def measured_env(env_id: str) -> gym.Env:
+    """The one env the run measures, or a SystemExit naming ``env_id``: no probe env is made to check it first,
+    as its memory would stay in the process and count in the readings (about 5 MB)."""
+    try:  # gym.make, which imports the module of a "module:id"
+        env = gym.make(env_id)
+    except (gym.error.Error, ImportError) as error:
+        raise SystemExit(f"env_id: {env_id!r} is not a registered environment ({error})") from error
+    if not isinstance(env.action_space, gym.spaces.Box):
+        raise SystemExit(f"env_id: {env_id!r} has a {type(env.action_space).__name__} action space, not a Box")
+    return env
+
+
 def main(args: Args) -> dict:
-    env = gym.make(args.env_id)
+    env = measured_env(args.env_id)
     rng = np.random.default_rng(0)
     env.reset(seed=0)
     episodes = 0

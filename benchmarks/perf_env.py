@@ -152,7 +152,8 @@ def env_throughput(args: Args) -> dict:
         made = (mo_gym.make if env_id.startswith("mo-") else gym.make)(env_id)
         times = {"unwrapped": [], "make": [], "floor": []}
         for _ in range(args.repeats):
-            # The floor runs right before the env, so each ratio compares like machine states.
+            # The floor runs right before the unwrapped env, and make's run after it: each ratio of a repeat
+            # compares machine states a few seconds apart.
             elapsed, qpos = time_floor(unwrapped, actions, resets)
             assert np.array_equal(qpos, final), f"{env_id} floor: not the same states as the environment"
             times["floor"].append(len(actions) / elapsed)
@@ -184,8 +185,14 @@ def profile_step(args: Args) -> dict:
 
 
 def run_fresh(code: str) -> dict:
-    """Run ``code`` in a fresh interpreter; it prints one JSON object."""
-    out = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, check=True)
+    """Run ``code`` in a fresh interpreter, as a script that renders nothing; it prints one JSON object.
+
+    ``MUJOCO_GL`` is left out: with it, ``import mujoco`` loads OpenGL and EGL (about 8 MB and 60 modules).
+    """
+    env = {key: value for key, value in os.environ.items() if key != "MUJOCO_GL"}
+    out = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, check=True, env=env
+    )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -196,8 +203,9 @@ REFERENCE_CODE = """
     from bh_dyn_env.reference import GaitParameters, generate_reference
     model = mujoco.MjModel.from_xml_path(str(robot.SCENE_XML))
     start = time.perf_counter()
-    reference = generate_reference(model, robot.BIPED_SPEC, GaitParameters(), 0.01, use_cache=False).extended(3000)
-    print(json.dumps({"seconds": time.perf_counter() - start, "samples": len(reference)}))
+    solved = generate_reference(model, robot.BIPED_SPEC, GaitParameters(), 0.01, use_cache=False)
+    reference = solved.extended(3000)
+    print(json.dumps({"seconds": time.perf_counter() - start, "samples": len(reference), "solved": len(solved)}))
 """
 
 MAKE_CODE = """
@@ -239,6 +247,7 @@ def cold_starts(args: Args) -> dict:
     return {
         "reference_30s_cold": summary([r["seconds"] for r in reference]),
         "reference_samples": reference[0]["samples"],
+        "reference_solved": reference[0]["solved"],
         "import": summary([m["import"] for m in make]),
         "make_warm_cache": summary([m["make"] for m in make]),
         "peak_rss_mb": summary([m["peak_rss_mb"] for m in memory]),
@@ -252,14 +261,20 @@ def round_order(arms: list, round_index: int) -> list:
 
 
 def async_rate(processes: int, steps: int) -> float:
-    """Total steps/s of an AsyncVectorEnv of bh-dyn-v0 with ``processes`` workers (start-up excluded)."""
+    """Environment steps/s of an AsyncVectorEnv of bh-dyn-v0 with ``processes`` workers, all workers together
+    (start-up excluded). A sub-env's call after its episode ended only resets it (Gymnasium's next-step
+    autoreset), and is not counted."""
     envs = gym.vector.AsyncVectorEnv([lambda: gym.make("bh-dyn-v0") for _ in range(processes)])
     envs.reset(seed=0)
     actions = np.random.default_rng(0).uniform(-1, 1, (steps, processes, 14)).astype(np.float32)
+    ended = np.zeros(processes, dtype=bool)
+    stepped = 0
     start = time.perf_counter()
     for action in actions:
-        envs.step(action)
-    rate = processes * steps / (time.perf_counter() - start)
+        stepped += processes - int(ended.sum())
+        _, _, terminated, truncated, _ = envs.step(action)
+        ended = terminated | truncated
+    rate = stepped / (time.perf_counter() - start)
     envs.close()
     return rate
 
@@ -279,31 +294,40 @@ SAC_ARMS = {
     "bh-dyn-v0": ("bh-dyn-v0", {}),
     "Humanoid-v5": ("Humanoid-v5", {}),
     # Table II's 455-dim observation makes SAC's networks larger than Humanoid's 348; without
-    # cfrc_ext it has 347 dims, which separates the network's cost from the environment's.
+    # cfrc_ext it has 347 dims (and skips mj_rnePostConstraint), near enough to tell the input's cost.
     "bh-dyn-v0, 347-dim obs": ("bh-dyn-v0", {"include_cfrc_ext_in_observation": False}),
 }
 
 
+class StepClock(gym.Wrapper):
+    """Sums the wall time spent in the wrapped environment's ``step`` and ``reset``."""
+
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        self.seconds = 0.0
+
+    def step(self, action):
+        start = time.perf_counter()
+        result = self.env.step(action)
+        self.seconds += time.perf_counter() - start
+        return result
+
+    def reset(self, **kwargs):
+        start = time.perf_counter()
+        result = self.env.reset(**kwargs)
+        self.seconds += time.perf_counter() - start
+        return result
+
+
 def sac_model(env_id: str, kwargs: dict, warmup: int, seed: int = 0):
-    """An SB3 SAC model on ``env_id`` whose buffer holds ``warmup`` steps and whose kernels have run."""
+    """An SB3 SAC model on ``env_id`` whose buffer holds ``warmup`` steps and whose kernels have run, and the
+    :class:`StepClock` its environment runs under."""
     from stable_baselines3 import SAC
 
-    env = gym.make(env_id, **kwargs)
-    model = SAC("MlpPolicy", env, learning_starts=warmup, batch_size=256, seed=seed, device="cpu")
+    clock = StepClock(gym.make(env_id, **kwargs))
+    model = SAC("MlpPolicy", clock, learning_starts=warmup, batch_size=256, seed=seed, device="cpu")
     model.learn(warmup + 20, progress_bar=False)  # fill the buffer, then a few updates: first calls are slow
-    return model
-
-
-def env_seconds_per_step(env: gym.Env, steps: int, seed: int = 0) -> float:
-    """Seconds per step of ``env`` under random actions: the environment's own part of a SAC step."""
-    actions = np.random.default_rng(seed).uniform(-1, 1, (steps, *env.action_space.shape))
-    env.reset(seed=seed)
-    start = time.perf_counter()
-    for action in actions.astype(np.float32):
-        _, _, terminated, truncated, _ = env.step(action)
-        if terminated or truncated:
-            env.reset()
-    return (time.perf_counter() - start) / steps
+    return model, clock
 
 
 def sac_throughput(args: Args) -> dict:
@@ -316,21 +340,23 @@ def sac_throughput(args: Args) -> dict:
     import torch
 
     torch.set_num_threads(1)
-    models = {label: sac_model(env_id, kwargs, warmup=256) for label, (env_id, kwargs) in SAC_ARMS.items()}
+    arms = {label: sac_model(env_id, kwargs, warmup=256) for label, (env_id, kwargs) in SAC_ARMS.items()}
     chunk = max(1, args.sac_updates // args.sac_rounds)
-    rates = {label: [] for label in models}
+    rates, shares = {label: [] for label in arms}, {label: [] for label in arms}
     for round_index in range(args.sac_rounds):
-        for label in round_order(list(models), round_index):
-            start = time.perf_counter()
-            models[label].learn(chunk, reset_num_timesteps=False, progress_bar=False)
-            rates[label].append(chunk / (time.perf_counter() - start))
+        for label in round_order(list(arms), round_index):
+            model, clock = arms[label]
+            env_seconds, start = clock.seconds, time.perf_counter()
+            model.learn(chunk, reset_num_timesteps=False, progress_bar=False)
+            elapsed = time.perf_counter() - start
+            rates[label].append(chunk / elapsed)
+            shares[label].append((clock.seconds - env_seconds) / elapsed)  # its steps within training's
     results = {}
-    for label, model in models.items():
+    for label, (model, _) in arms.items():
         env = model.get_env()
-        share = env_seconds_per_step(env.envs[0], chunk) * statistics.median(rates[label])
         results[label] = {
             "steps_per_s": summary(rates[label]),
-            "env_share": share,
+            "env_share": summary(shares[label]),
             "obs_dim": env.observation_space.shape[0],
         }
         env.close()
@@ -368,13 +394,13 @@ def report_cold(figures: dict, args: Args) -> None:
     cold = figures["cold"]
     print("\n== Cold starts (fresh interpreters) ==")
     reference = cold["reference_30s_cold"]
-    print(f"reference, 30 s of gait ({cold['reference_samples']} samples), no cache: {fmt(reference, ' s', 3)}: "
+    print(f"reference, 30 s of gait ({cold['reference_samples']} samples: the IK solves {cold['reference_solved']}, "
+          f"the launch and one period, which repeats), no cache: {fmt(reference, ' s', 3)}: "
           f"{verdict('reference 30 s, cold (s)', reference['median'])}")  # fmt: skip
-    print(f"import bh_dyn_env + gymnasium: {fmt(cold['import'], ' s', 3)}")
+    print(f"import bh_dyn_env + gymnasium (registers the ids): {fmt(cold['import'], ' s', 3)}")
     make = cold["make_warm_cache"]
-    print(
-        f"gym.make('bh-dyn-v0'), shipped cache: {fmt(make, ' s', 3)}: {verdict('make, warm cache (s)', make['median'])}"
-    )
+    print(f"gym.make('bh-dyn-v0'), shipped cache, importing MuJoCo and the env's modules: {fmt(make, ' s', 3)}: "
+          f"{verdict('make, warm cache (s)', make['median'])}")  # fmt: skip
     rss = cold["peak_rss_mb"]
     print(f"one env, {args.steps} random steps, peak RSS: {fmt(rss, ' MB', 1)}: "
           f"{verdict('one env peak RSS (MB)', rss['median'])}")  # fmt: skip
@@ -382,7 +408,7 @@ def report_cold(figures: dict, args: Args) -> None:
 
 def report_vector(figures: dict, args: Args) -> None:
     vector = figures["vector"]
-    print("\n== AsyncVectorEnv throughput, bh-dyn-v0 (total steps/s) ==")
+    print("\n== AsyncVectorEnv throughput, bh-dyn-v0 (environment steps/s, all workers, reset-only calls left out) ==")
     ratio = vector["2 / 1"]
     print(f"1 process {fmt(vector[1])}   2 processes {fmt(vector[2])}   "
           f"2/1 = {fmt(ratio, digits=2)}: {verdict('async 2 / 1 processes', ratio['median'])}")  # fmt: skip
@@ -394,8 +420,9 @@ def report_sac(figures: dict, args: Args) -> None:
           "rounds, batch 256, 1 torch thread ==")  # fmt: skip
     for label in SAC_ARMS:
         arm = sac[label]
-        print(f"{label:24s} obs {arm['obs_dim']:3d}   {fmt(arm['steps_per_s'], digits=1)}   "
-              f"env share of step time {arm['env_share']:.1%}")  # fmt: skip
+        share = arm["env_share"]
+        print(f"{label:24s} obs {arm['obs_dim']:3d}   {fmt(arm['steps_per_s'], digits=1)}   env share of "
+              f"training time {share['median']:.1%} (min {share['min']:.1%}, max {share['max']:.1%})")  # fmt: skip
     ratio = sac["bh-dyn-v0 / Humanoid-v5"]
     target = verdict("SAC bh-dyn-v0 / Humanoid-v5", ratio["median"])
     print(f"bh-dyn-v0 / Humanoid-v5 = {fmt(ratio, digits=3)}: {target}")
@@ -417,7 +444,6 @@ SECTIONS = {
 
 
 def main(args: Args) -> dict:
-    os.environ.setdefault("MUJOCO_GL", "egl")
     print(f"bh-dyn-env {bh_dyn_env.__version__}, MuJoCo {mujoco.__version__}, {os.cpu_count()} CPUs, "
           f"steps={args.steps}, repeats={args.repeats}")  # fmt: skip
     figures = {}

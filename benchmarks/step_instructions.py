@@ -4,14 +4,16 @@ Timings on a shared machine move by several percent between runs; instruction co
 This runs perf_env.py's workload (the same actions from the same states) under
 ``valgrind --tool=callgrind``, through the unwrapped env and through raw ``mj_step``, each with
 ``--steps`` steps and with none, and prints the difference per step: what one step executes,
-start-up and workload recording excluded. Garbage collections land where they will, so short
-counts scatter: keep ``--steps`` at its default. Needs valgrind (Debian: ``apt-get install valgrind``).
+start-up and workload recording excluded. Every child runs with one hash seed; garbage
+collections land where they will, so short counts scatter: keep ``--steps`` at its default.
+Needs valgrind (Debian: ``apt-get install valgrind``).
 
     python benchmarks/step_instructions.py                # 1000 steps (about 5 minutes)
 """
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
@@ -50,7 +52,9 @@ def instructions(mode: str, steps: int) -> int:
     code = CHILD.format(here=str(HERE), workload=WORKLOAD, steps=steps, mode=mode)
     with tempfile.TemporaryDirectory() as folder:
         command = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={folder}/out", sys.executable, "-c", code]
-        result = subprocess.run(command, capture_output=True, text=True, check=True)
+        # One hash seed for every child: the interpreter's start-up count moves by 100 K or more between seeds.
+        env = {**os.environ, "PYTHONHASHSEED": "0"}
+        result = subprocess.run(command, capture_output=True, text=True, check=True, env=env)
     match = re.search(r"Collected\s*:\s*(\d+)", result.stderr)
     if match is None:
         raise RuntimeError(f"no instruction count in valgrind's output:\n{result.stderr[-2000:]}")

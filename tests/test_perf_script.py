@@ -60,6 +60,9 @@ def test_perf_script_prints_every_figure(tmp_path):
     assert figures["sac"]["updates_per_arm"] == 20 and "2 interleaved rounds" in text
     sac = figures["sac"]["bh-dyn-v0 / Humanoid-v5"]
     assert sac["min"] <= sac["median"] <= sac["max"] and sac["min"] > 0
+    for arm in perf_env.SAC_ARMS:  # the env's own time within each training round
+        share = figures["sac"][arm]["env_share"]
+        assert 0 < share["min"] <= share["median"] <= share["max"] < 1, arm
 
 
 def test_memory_script_reports_growth(tmp_path):
@@ -73,6 +76,18 @@ def test_memory_script_reports_growth(tmp_path):
     figures = json.loads(out.read_text())
     assert figures["steps"] == 6000 and len(figures["readings"]) == 2
     assert figures["readings"][-1]["rss_mb"] > 0
+
+
+def test_cold_starts_run_without_the_gl_backend(monkeypatch):
+    """The fresh interpreters import MuJoCo as a script that renders nothing: with MUJOCO_GL=egl, which the
+    script used to set, import mujoco also loaded OpenGL and EGL into the measured memory and make's time."""
+    monkeypatch.setenv("MUJOCO_GL", "egl")
+    code = """
+        import json, os, sys
+        import mujoco
+        print(json.dumps({"gl": os.environ.get("MUJOCO_GL"), "opengl": "OpenGL" in sys.modules}))
+    """
+    assert perf_env.run_fresh(code) == {"gl": None, "opengl": False}
 
 
 def test_peak_rss_is_the_measured_interpreters_own():

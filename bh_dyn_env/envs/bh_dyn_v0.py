@@ -390,8 +390,8 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
         self._warn_if_unhealthy_by_design()
 
         self._obs_views = self._observation_views()
-        # Each MjData attribute access builds a new array; these views are bound once (MjData's
-        # buffers never move) because the step reads them every time.
+        # Bound once because the step reads them every time: an MjData field is a pybind property, about
+        # 110 ns to look up against 30 ns for an attribute of the env; MjData's buffers never move.
         d = self.data
         self._qpos, self._qvel, self._ctrl, self._qfrc_actuator = d.qpos, d.qvel, d.ctrl, d.qfrc_actuator
         self._root_com = d.subtree_com[self._root]  # the whole-body CoM, as the tracker measures it
