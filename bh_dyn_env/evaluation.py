@@ -117,7 +117,7 @@ def default_conditions(env_id: str = "bh-dyn-v0") -> tuple[Condition, ...]:
     )
     if _registered_id(env_id) not in ROUGH_SCENE_ENVS:
         return conditions
-    # Level ground under the standing robot only (its soles reach 0.25 m from the origin), so that a policy
+    # Level ground under the standing robot only (its soles reach 0.29 m from the origin), so that a policy
     # meets the bumps within its first steps; RoughTerrain's default keeps 0.8 m level.
     rough = Condition(
         "rough_0.03",
@@ -170,8 +170,9 @@ def zero_policy(env: gym.Env) -> Policy:
 
 
 def random_policy(env: gym.Env, seed: int = 0) -> Policy:
-    """Uniform random actions from the env's action space, seeded with ``seed``; :func:`evaluate` reseeds
-    the space with each episode's reset seed, so an episode's actions depend on its seed alone."""
+    """Uniform random actions from the env's action space, seeded with ``seed`` (for use outside
+    :func:`evaluate`, which reseeds the space with each episode's reset seed, so that an episode's actions
+    depend on its seed alone)."""
     env.action_space.seed(seed)
     return lambda obs: env.action_space.sample()
 

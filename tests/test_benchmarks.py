@@ -714,15 +714,18 @@ def test_an_output_dir_that_cannot_be_made_is_named(capsys, tmp_path, monkeypatc
 
 def test_resume_may_change_how_runs_report(smoke_root, tmp_path):
     """The W&B options are the resumed runs' to change, like the workers: a W&B run gets its kept history again.
-    A project name W&B refuses was saved, failed every run, and could not be changed on resume."""
+    A project name W&B refuses was saved, failed every run, and could not be changed on resume. Later plain
+    resumes keep what a resume gave, as they keep its chunks."""
     folder = smoke_copy("exp4_sac_vs_capql", smoke_root, tmp_path)
     module = load_script("exp4_sac_vs_capql")
+    from harness.cli import main
     from harness.config import parse
 
     changes = ["--wandb-mode", "disabled", "--wandb-project-name", "renamed", "--wandb-entity", "team"]
-    resumed = parse(module.Args, module.PRESETS, ["--resume", str(folder), *changes])
-    resumed.check()
-    assert (resumed.wandb_mode, resumed.wandb_project_name, resumed.wandb_entity) == ("disabled", "renamed", "team")
+    assert main(module.Args, module.PRESETS, module.build, ["--resume", str(folder), *changes, "--no-progress"]) == 0
+    later = parse(module.Args, module.PRESETS, ["--resume", str(folder)])
+    later.check()
+    assert (later.wandb_mode, later.wandb_project_name, later.wandb_entity) == ("disabled", "renamed", "team")
 
 
 def test_resume_refuses_a_changed_configuration(smoke_root, tmp_path, capsys):

@@ -617,11 +617,12 @@ def test_trajectories_compare_by_value(reference, tmp_path):
         ({"dt": -1.0}, "dt must be a positive number, got -1.0"),
         ({"root_qpos": 20}, "root_qpos=20 leaves no root position in 21 qpos"),
         ({"key": None}, "key must be a str"),
-        ({"com": np.zeros((10, 3))}, r"feet must be an array of real numbers of shape \(n, 2, 3\)"),  # an IndexError
-        ({"com": np.full((500, 3), "0")}, "com must be an array of real numbers"),
+        ({"com": np.zeros((10, 3))}, r"feet must be an array of floats of shape \(n, 2, 3\)"),  # an IndexError
+        ({"com": np.full((500, 3), "0")}, "com must be an array of floats"),
+        ({"qpos": np.zeros((500, 21), dtype=int)}, "qpos must be an array of floats"),  # extended() failed on it
         ({"com": np.full((500, 3), np.nan)}, "com must be finite"),
         ({"stance": np.ones((500, 2))}, r"stance must be an array of bools of shape \(n, 2\)"),
-        ({"qpos": np.zeros(500)}, r"qpos must be an array of real numbers of shape \(n, nq\)"),
+        ({"qpos": np.zeros(500)}, r"qpos must be an array of floats of shape \(n, nq\)"),
     ],
 )
 def test_inconsistent_trajectories_are_named(reference, tmp_path, changes, message):

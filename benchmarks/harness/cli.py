@@ -23,7 +23,7 @@ from harness.config import (
     SACConfig,
     parse,
     read_saved,
-    save_chunks,
+    save_resumed,
     saved_config_path,
     to_dict,
 )
@@ -65,7 +65,7 @@ def main(args_type: type[Args], presets: Mapping[str, Args], build: Build, argv:
             config = {"name": experiment.name, "stamp": stamp, "script": program, "args": to_dict(args)}
             saved_config_path(directory).write_text(json.dumps(config, indent=2))
         else:
-            save_chunks(directory, args.budget.chunks)  # a later plain --resume reports the extended runs
+            save_resumed(directory, args)
         _announce(experiment, args)
         results = run_grid(experiment, args.workers, args.backend, args.ray_address, args.progress)
         report = write_report(experiment)

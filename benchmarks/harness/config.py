@@ -349,7 +349,8 @@ class ExperimentArgs:
             raise ValueError(f"plot_points must be at least 2, got {self.plot_points}")
         self.parsed_env_kwargs()
         self.budget.check()
-        _check_wandb_project(self.wandb_project_name)
+        if self.wandb_mode != "disabled":  # a name W&B never sees is no error
+            _check_wandb_project(self.wandb_project_name)
         if self.wandb_mode == "online" and not _wandb_credentials():
             raise ValueError(
                 "wandb_mode online needs W&B credentials (wandb login, or WANDB_API_KEY); "
@@ -456,10 +457,16 @@ def _check_output_dir(path: Path) -> None:
         raise ValueError(f"output_dir {str(path)!r} cannot be a folder: {str(existing)!r} is a file")
 
 
-def save_chunks(directory: Path, chunks: int) -> None:
-    """Record in the folder's configuration the chunk count a resume extended it to."""
+# What a resume may change and later resumes keep: the budget it extended to, and where runs report.
+KEPT_ON_RESUME = ("wandb_mode", "wandb_project_name", "wandb_entity")
+
+
+def save_resumed(directory: Path, args: ExperimentArgs) -> None:
+    """Record in the folder's configuration the chunk count a resume extended it to and the W&B options it
+    gave, so that a later plain ``--resume`` reports the extended runs, to the same W&B runs."""
     saved = read_saved(directory)
-    saved["args"]["budget"]["chunks"] = chunks
+    saved["args"]["budget"]["chunks"] = args.budget.chunks
+    saved["args"].update({name: getattr(args, name) for name in KEPT_ON_RESUME})
     saved_config_path(directory).write_text(json.dumps(saved, indent=2))
 
 

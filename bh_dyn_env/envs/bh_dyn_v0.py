@@ -133,7 +133,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     gives the size of each component. `cfrc_ext` is computed after every step and at reset,
     so the first observation holds contact forces too where the reset puts the soles on the
     floor: the home posture's stand within a micrometre above it, and the reset noise moves
-    the waist by up to 1 cm either way, so about a quarter of first observations hold none.
+    the waist by up to 1 cm either way, so about 30% of first observations hold none.
 
     ## Rewards
     The reward is $R = R_f + R_h + R_r + R_e + R_c$, the terms of the paper's Eq. 6 plus a

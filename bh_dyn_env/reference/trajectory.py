@@ -36,7 +36,7 @@ REBUILD_COMMAND = "python -m bh_dyn_env.reference --rebuild-cache"
 IK_TOLERANCE = 1e-6
 
 _ARRAYS = ("com", "feet", "qpos", "stance", "stride")
-_KINDS = {"b": "bools", "fiu": "real numbers"}
+_KINDS = {"b": "bools", "f": "floats"}  # integer postures could not take extended()'s stride
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,7 +95,7 @@ class ReferenceTrajectory:
         layouts = {"com": ((n, 3), "(n, 3)"), "feet": ((n, 2, 3), "(n, 2, 3)"), "qpos": ((n, nq), "(n, nq)"),
                    "stance": ((n, 2), "(n, 2)"), "stride": ((3,), "(3,)")}  # fmt: skip
         for name, (shape, text) in layouts.items():
-            array, kinds = getattr(self, name), "b" if name == "stance" else "fiu"
+            array, kinds = getattr(self, name), "b" if name == "stance" else "f"
             if n < 1 or array.shape != shape or array.dtype.kind not in kinds:
                 raise ValueError(
                     f"ReferenceTrajectory.{name} must be an array of {_KINDS[kinds]} of shape {text}, for the n >= 1 "
