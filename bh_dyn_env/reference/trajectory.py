@@ -95,13 +95,13 @@ class ReferenceTrajectory:
         layouts = {"com": ((n, 3), "(n, 3)"), "feet": ((n, 2, 3), "(n, 2, 3)"), "qpos": ((n, nq), "(n, nq)"),
                    "stance": ((n, 2), "(n, 2)"), "stride": ((3,), "(3,)")}  # fmt: skip
         for name, (shape, text) in layouts.items():
-            array, kinds = getattr(self, name), "b" if name == "stance" else "f"
-            if n < 1 or array.shape != shape or array.dtype.kind not in kinds:
+            array, kind = getattr(self, name), "b" if name == "stance" else "f"
+            if n < 1 or array.shape != shape or array.dtype.kind != kind:
                 raise ValueError(
-                    f"ReferenceTrajectory.{name} must be an array of {_KINDS[kinds]} of shape {text}, for the n >= 1 "
+                    f"ReferenceTrajectory.{name} must be an array of {_KINDS[kind]} of shape {text}, for the n >= 1 "
                     f"samples of com, got shape {array.shape} of {array.dtype}"
                 )
-            if kinds != "b" and not np.isfinite(array).all():
+            if kind == "f" and not np.isfinite(array).all():
                 raise ValueError(f"ReferenceTrajectory.{name} must be finite")
         if self.root_qpos + 3 > nq:
             raise ValueError(f"ReferenceTrajectory.root_qpos={self.root_qpos} leaves no root position in {nq} qpos")
