@@ -16,6 +16,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import tyro
+from peak_memory import peak_rss_mb  # a module beside this script
 
 import bh_dyn_env  # noqa: F401  (registers the environments)
 
@@ -54,13 +55,6 @@ def rss_mb() -> float:
     with open("/proc/self/statm") as statm:
         pages = int(statm.read().split()[1])
     return pages * resource.getpagesize() / 2**20
-
-
-def peak_rss_mb() -> float:
-    """This process's peak resident set size (MB), from /proc: ru_maxrss would also count the peak of the
-    process that forked it (a test's, or a benchmark driver's)."""
-    with open("/proc/self/status") as status:
-        return next(int(line.split()[1]) for line in status if line.startswith("VmHWM:")) / 1024
 
 
 def measured_env(env_id: str) -> gym.Env:

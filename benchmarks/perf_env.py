@@ -220,7 +220,9 @@ MAKE_CODE = """
 """
 
 MEMORY_CODE = """
-    import json, resource
+    import json, sys
+    sys.path.insert(0, HERE)
+    from peak_memory import peak_rss_mb
     import numpy as np
     import gymnasium as gym
     import bh_dyn_env
@@ -231,13 +233,8 @@ MEMORY_CODE = """
         _, _, terminated, truncated, _ = env.step(rng.uniform(-1, 1, 14).astype(np.float32))
         if terminated or truncated:
             env.reset()
-    try:  # VmHWM: this interpreter's own peak; Linux's ru_maxrss keeps the peak of the script that forked it
-        with open("/proc/self/status") as status:
-            peak_kb = next(int(line.split()[1]) for line in status if line.startswith("VmHWM:"))
-    except OSError:  # no /proc (macOS, whose ru_maxrss is in bytes)
-        peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(json.dumps({"peak_rss_mb": peak_kb / 1024}))
-"""
+    print(json.dumps({"peak_rss_mb": peak_rss_mb()}))
+""".replace("HERE", repr(str(Path(__file__).resolve().parent)))
 
 
 def cold_starts(args: Args) -> dict:

@@ -20,15 +20,13 @@ import mujoco
 import numpy as np
 
 import bh_dyn_env
-from bh_dyn_env.reference import generate_reference, replay_errors
+from bh_dyn_env.reference import ReferenceTrajectory, generate_reference, replay_errors
 from bh_dyn_env.reference.ik import FootFrame
 
 
-def accuracy(env_id: str) -> dict[str, float]:
-    """Replay errors (m) and joint-limit margin (deg) of ``env_id``'s freshly generated reference."""
-    base = gym.make(env_id, disable_env_checker=True).unwrapped
+def accuracy(base: gym.Env, reference: ReferenceTrajectory) -> dict[str, float]:
+    """Replay errors (m) and joint-limit margin (deg) of ``reference`` on the unwrapped env ``base``'s model."""
     model, spec = base.model, base.biped_spec
-    reference = generate_reference(model, spec, base.gait, base.dt, use_cache=False)
     sole, com = replay_errors(model, spec, reference)
     joints = [model.joint(name) for name in spec.leg_joints]
     angles = reference.qpos[:, [joint.qposadr[0] for joint in joints]]
@@ -37,7 +35,7 @@ def accuracy(env_id: str) -> dict[str, float]:
     return {"samples": len(reference), "sole_error": sole, "com_error": com, "limit_margin_deg": margin}
 
 
-def single_support_torque(env_id: str) -> dict[str, dict[str, float]]:
+def single_support_torque(base: gym.Env, reference: ReferenceTrajectory) -> dict[str, dict[str, float]]:
     """Per tracked joint of the stance leg, the torque the reference needs in single support over the
     actuator's peak (gear times the largest control): the median over the samples and the share of
     them above 1.
@@ -45,10 +43,9 @@ def single_support_torque(env_id: str) -> dict[str, dict[str, float]]:
     Inverse dynamics of the reference's postures, with velocities and accelerations from its finite
     differences and contacts left out (:func:`stance_forces`).
     """
-    base = gym.make(env_id, disable_env_checker=True).unwrapped
     model = copy.deepcopy(base.model)
     model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
-    data, reference, spec = mujoco.MjData(model), base.reference, base.biped_spec
+    data, spec = mujoco.MjData(model), base.biped_spec
     qvel, qacc = reference_rates(model, reference)
     tracked = set(getattr(base, "tracked_joints", spec.leg_joints))
     actuators = [i for i in range(model.nu) if model.joint(model.actuator_trnid[i, 0]).name in tracked]
@@ -69,7 +66,7 @@ def single_support_torque(env_id: str) -> dict[str, dict[str, float]]:
             for joint, r in ratios.items()}  # fmt: skip
 
 
-def reference_rates(model: mujoco.MjModel, reference) -> tuple[np.ndarray, np.ndarray]:
+def reference_rates(model: mujoco.MjModel, reference: ReferenceTrajectory) -> tuple[np.ndarray, np.ndarray]:
     """Velocities (backward differences) and accelerations (their central differences) of the reference."""
     qvel = np.zeros((len(reference), model.nv))
     for k in range(1, len(reference)):
@@ -95,16 +92,19 @@ def stance_forces(
 
 
 def main() -> dict[str, dict[str, float]]:
-    results = {}
+    results, torques = {}, {}
     for env_id in bh_dyn_env.ENV_IDS:
-        results[env_id] = r = accuracy(env_id)
+        base = gym.make(env_id, disable_env_checker=True).unwrapped
+        reference = generate_reference(base.model, base.biped_spec, base.gait, base.dt, use_cache=False)  # solved anew
+        results[env_id] = r = accuracy(base, reference)
+        torques[env_id] = single_support_torque(base, reference)
         errors = f"max sole error {r['sole_error']:.2e} m, max CoM error {r['com_error']:.2e} m"
         margin = f"smallest joint-limit margin {r['limit_margin_deg']:.2f} deg"
         print(f"{env_id:20s} {r['samples']:4d} samples: {errors}, {margin}")
     print("\nTorque the reference needs in single support over the actuator's peak, stance leg: median (share of")
     print("samples above the peak)")
-    for env_id in bh_dyn_env.ENV_IDS:
-        results[env_id]["torque"] = torque = single_support_torque(env_id)
+    for env_id, torque in torques.items():
+        results[env_id]["torque"] = torque
         cells = ", ".join(f"{joint} {t['median']:.2f} ({t['above_peak']:.0%})" for joint, t in torque.items())
         print(f"{env_id:20s} {cells}")
     return results

@@ -37,11 +37,13 @@ MAX_SEED = 2**31 - 1
 # Most equally spaced weight vectors of an evaluation: generated once, in about 10 s for 500 on three objectives.
 MAX_SPACED_WEIGHTS = 500
 
+# Where runs report to W&B: a resumed run's W&B run gets its kept history again (RunLogger), so a resume may
+# change them, and later resumes keep what it gave (save_resumed), as they keep the chunks it extended to.
+KEPT_ON_RESUME = ("wandb_mode", "wandb_project_name", "wandb_entity")
 # Options that change how a run executes or is reported, not what it computes: --resume may change them.
-# A resumed run's W&B run gets its kept history again (RunLogger), so the W&B options are among them.
 EXECUTION_FIELDS = frozenset(
     {"resume", "output_dir", "workers", "backend", "ray_address", "progress", "final_window", "plot_points",
-     "wandb_mode", "wandb_project_name", "wandb_entity"}
+     *KEPT_ON_RESUME}
 )  # fmt: skip
 
 
@@ -455,10 +457,6 @@ def _check_output_dir(path: Path) -> None:
     existing = next(p for p in (path, *path.absolute().parents) if p.exists())
     if not existing.is_dir():
         raise ValueError(f"output_dir {str(path)!r} cannot be a folder: {str(existing)!r} is a file")
-
-
-# What a resume may change and later resumes keep: the budget it extended to, and where runs report.
-KEPT_ON_RESUME = ("wandb_mode", "wandb_project_name", "wandb_entity")
 
 
 def save_resumed(directory: Path, args: ExperimentArgs) -> None:
