@@ -6,7 +6,8 @@ This runs perf_env.py's workload (the same actions from the same states) under
 ``--steps`` steps and with none, and prints the difference per step: what one step executes,
 start-up and workload recording excluded. Every child runs with one hash seed; garbage
 collections land where they will, so short counts scatter: keep ``--steps`` at its default.
-Needs valgrind (Debian: ``apt-get install valgrind``).
+Needs valgrind (Debian: ``apt-get install valgrind``) that can run MuJoCo's library: Debian 12's
+valgrind 3.19 runs MuJoCo 4.0.1 but stops at an instruction of 4.2.0's, which the script names.
 
     python benchmarks/step_instructions.py                # 1000 steps (about 5 minutes)
 """
@@ -20,6 +21,7 @@ import subprocess
 import sys
 import tempfile
 from dataclasses import dataclass
+from importlib.metadata import version
 from pathlib import Path
 
 import tyro
@@ -54,11 +56,25 @@ def instructions(mode: str, steps: int) -> int:
         command = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={folder}/out", sys.executable, "-c", code]
         # One hash seed for every child: the interpreter's start-up count moves by 100 K or more between seeds.
         env = {**os.environ, "PYTHONHASHSEED": "0"}
-        result = subprocess.run(command, capture_output=True, text=True, check=True, env=env)
+        result = subprocess.run(command, capture_output=True, text=True, env=env)
+    if result.returncode != 0:
+        raise SystemExit(failure_message(result))
     match = re.search(r"Collected\s*:\s*(\d+)", result.stderr)
     if match is None:
         raise RuntimeError(f"no instruction count in valgrind's output:\n{result.stderr[-2000:]}")
     return int(match.group(1))
+
+
+def failure_message(result: subprocess.CompletedProcess) -> str:
+    """What stopped a counted child, from valgrind's output: its CPU emulation, or the child itself."""
+    unhandled = re.search(r"unhandled instruction bytes: [0-9A-Fa-fx ]+", result.stderr)
+    if unhandled is not None:
+        # MuJoCo 4.2.0's wheel carries vector instructions that Debian 12's valgrind 3.19 cannot decode.
+        return (
+            f"valgrind cannot run MuJoCo {version('mujoco')} ({unhandled.group(0).strip()}): count with a "
+            "valgrind that decodes it, or with a MuJoCo whose library it can run (4.0.1 runs under valgrind 3.19)"
+        )
+    return f"the counted child failed (exit status {result.returncode}):\n{result.stderr[-2000:]}"
 
 
 def main(args: Args) -> dict[str, float]:

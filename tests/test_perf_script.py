@@ -200,3 +200,20 @@ def test_measurement_scripts_refuse_sizes_they_cannot_measure(script, arguments,
         [sys.executable, str(ROOT / "benchmarks" / script), *arguments], capture_output=True, text=True, cwd=ROOT
     )
     assert result.returncode != 0 and message in " ".join(result.stderr.split()), result.stderr[-2000:]
+
+
+def test_instruction_count_names_what_valgrind_cannot_run(monkeypatch):
+    """A child that valgrind stops (MuJoCo 4.2.0 under valgrind 3.19 dies of SIGILL) ends with the instruction named."""
+    import step_instructions
+
+    stderr = "vex amd64->IR: unhandled instruction bytes: 0xC5 0x79 0xD6 0xC1\n==1== Process terminating (SIGILL)\n"
+
+    def valgrind(command, **kwargs):
+        return subprocess.CompletedProcess(command, -4, stdout="", stderr=stderr)
+
+    monkeypatch.setattr(step_instructions.subprocess, "run", valgrind)
+    with pytest.raises(SystemExit, match=r"valgrind cannot run MuJoCo .*unhandled instruction bytes: 0xC5 0x79"):
+        step_instructions.instructions("floor", 1)
+    stderr = "Traceback (most recent call last):\nValueError: no such env\n"
+    with pytest.raises(SystemExit, match=r"(?s)exit status -4.*ValueError: no such env"):
+        step_instructions.instructions("env", 1)
