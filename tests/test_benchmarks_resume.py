@@ -191,6 +191,31 @@ class WritingProbe:
         return {"steps": policy.steps}
 
 
+def test_a_resume_whose_first_step_is_sampled_logs_that_steps_losses(tmp_path, harness):
+    """SB3 stopped at step 99 and resumed logs losses at step 100, those of the update before the stop, as an
+    unbroken run would. The resumed logger held none before its first update, and the row was lost."""
+    import gymnasium as gym
+    from harness.spec import ArmSpec
+    from harness.trainers import SB3Trainer
+
+    hyperparameters = {"net_arch": [8], "buffer_size": 1000, "batch_size": 8, "learning_starts": 10}
+    arm = ArmSpec("sac", "SAC", "sac", "bh-dyn-v0", hyperparameters)
+    logged = []
+
+    def trainer() -> SB3Trainer:
+        return SB3Trainer(arm, gym.make("bh-dyn-v0"), 0, lambda step, values: logged.append((step, values)), 200)
+
+    stopped = trainer()
+    stopped.learn(99)
+    state = json.loads(json.dumps(stopped.save(tmp_path)))  # as the checkpoint's state.json holds it
+    resumed = trainer()
+    resumed.load(tmp_path, state, 1)
+    resumed.learn(1)
+    assert [step for step, _ in logged] == [100]
+    before_stop = {name: state["losses"][f"train/{name}"] for name in ("actor_loss", "critic_loss", "ent_coef")}
+    assert {name: logged[0][1][name] for name in before_stop} == before_stop
+
+
 def test_training_on_past_a_finish_removes_the_final_outputs(tmp_path, harness):
     """A finished run given more chunks drops its final.json and its evaluations' files; stopped, it reports none."""
     from harness.report import write_report

@@ -136,12 +136,17 @@ class SB3Trainer(Trainer):
     def save(self, directory: Path) -> dict[str, Any]:
         self._model.save(directory / "model.zip")
         self._model.save_replay_buffer(directory / "replay_buffer.pkl")
-        return {}
+        reported = self._model.logger.name_to_value
+        keys = [f"train/{name}" for name in self.loss_names]
+        return {"losses": {key: float(reported[key]) for key in keys if key in reported}}
 
     def load(self, directory: Path, state: Mapping[str, Any], seed: int) -> None:
         size = self._model.buffer_size  # this run's cap, larger than the checkpoint's if chunks were added
         self._model = self._algorithm.load(directory / "model.zip", env=self._env, device="cpu")
         self._model.set_logger(_silent_logger())
+        # The losses of the last update before the checkpoint: a resumed step sampled before this session's first
+        # update (a stop at step 599, a resume at 600) logs them, as an unbroken run would; it had logged none.
+        self._model.logger.name_to_value.update(state.get("losses", {}))
         self._model.load_replay_buffer(directory / "replay_buffer.pkl")
         grow_sb3_buffer(self._model.replay_buffer, size)
         self._model.buffer_size = size
