@@ -7,7 +7,8 @@ This runs perf_env.py's workload (the same actions from the same states) under
 start-up and workload recording excluded. Every child runs with one hash seed; garbage
 collections land where they will, so short counts scatter: keep ``--steps`` at its default.
 Needs valgrind (Debian: ``apt-get install valgrind``) that can run MuJoCo's library: Debian 12's
-valgrind 3.19 runs MuJoCo 4.0.1 but stops at an instruction of 4.2.0's, which the script names.
+valgrind 3.19 runs MuJoCo 4.0.1 and 4.1.0 but stops at an instruction of 4.2.0's, which the
+script names.
 
     python benchmarks/step_instructions.py                # 1000 steps (about 5 minutes)
 """
@@ -71,8 +72,8 @@ def failure_message(result: subprocess.CompletedProcess) -> str:
     if unhandled is not None:
         # MuJoCo 4.2.0's wheel carries vector instructions that Debian 12's valgrind 3.19 cannot decode.
         return (
-            f"valgrind cannot run MuJoCo {version('mujoco')} ({unhandled.group(0).strip()}): count with a "
-            "valgrind that decodes it, or with a MuJoCo whose library it can run (4.0.1 runs under valgrind 3.19)"
+            f"valgrind cannot run MuJoCo {version('mujoco')} ({unhandled.group(0).strip()}): count with a valgrind "
+            "that decodes it, or with a MuJoCo whose library it can run (4.0.1 and 4.1.0 run under valgrind 3.19)"
         )
     return f"the counted child failed (exit status {result.returncode}):\n{result.stderr[-2000:]}"
 
