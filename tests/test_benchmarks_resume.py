@@ -212,7 +212,7 @@ def test_a_resume_whose_first_step_is_sampled_logs_that_steps_losses(tmp_path, h
     resumed.load(tmp_path, state, 1)
     resumed.learn(1)
     assert [step for step, _ in logged] == [100]
-    before_stop = {name: state["losses"][f"train/{name}"] for name in ("actor_loss", "critic_loss", "ent_coef")}
+    before_stop = {name: state["losses"][name] for name in ("actor_loss", "critic_loss", "ent_coef")}
     assert {name: logged[0][1][name] for name in before_stop} == before_stop
 
 

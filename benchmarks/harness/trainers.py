@@ -136,9 +136,7 @@ class SB3Trainer(Trainer):
     def save(self, directory: Path) -> dict[str, Any]:
         self._model.save(directory / "model.zip")
         self._model.save_replay_buffer(directory / "replay_buffer.pkl")
-        reported = self._model.logger.name_to_value
-        keys = [f"train/{name}" for name in self.loss_names]
-        return {"losses": {key: float(reported[key]) for key in keys if key in reported}}
+        return {"losses": _reported_losses(self._model.logger, self.loss_names)}
 
     def load(self, directory: Path, state: Mapping[str, Any], seed: int) -> None:
         size = self._model.buffer_size  # this run's cap, larger than the checkpoint's if chunks were added
@@ -146,7 +144,8 @@ class SB3Trainer(Trainer):
         self._model.set_logger(_silent_logger())
         # The losses of the last update before the checkpoint: a resumed step sampled before this session's first
         # update (a stop at step 599, a resume at 600) logs them, as an unbroken run would; it had logged none.
-        self._model.logger.name_to_value.update(state.get("losses", {}))
+        losses = state.get("losses", {})
+        self._model.logger.name_to_value.update({_sb3_key(name): value for name, value in losses.items()})
         self._model.load_replay_buffer(directory / "replay_buffer.pkl")
         grow_sb3_buffer(self._model.replay_buffer, size)
         self._model.buffer_size = size
@@ -173,6 +172,17 @@ def sb3_kwargs(arm: ArmSpec, env: gym.Env, total_steps: int) -> dict[str, Any]:
     return kwargs
 
 
+def _sb3_key(name: str) -> str:
+    """The key under which SB3's algorithms record a loss in their logger."""
+    return f"train/{name}"
+
+
+def _reported_losses(logger: Logger, names: tuple[str, ...]) -> dict[str, float]:
+    """The latest values SB3 reported of the named losses, by name; those it has not reported are left out."""
+    reported = logger.name_to_value
+    return {name: float(reported[_sb3_key(name)]) for name in names if _sb3_key(name) in reported}
+
+
 class _LossSampler(BaseCallback):
     """Reads SB3's latest reported losses every ``LOSS_INTERVAL`` steps."""
 
@@ -183,8 +193,7 @@ class _LossSampler(BaseCallback):
 
     def _on_step(self) -> bool:
         if self.num_timesteps % LOSS_INTERVAL == 0:
-            reported = self.model.logger.name_to_value
-            values = {name: float(reported[f"train/{name}"]) for name in self._names if f"train/{name}" in reported}
+            values = _reported_losses(self.model.logger, self._names)
             if values:
                 self._on_losses(self.num_timesteps, values)
         return True
