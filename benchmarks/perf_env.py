@@ -1,10 +1,11 @@
 """Performance of bh-dyn-env, side by side with its physics floor and Gymnasium's Humanoid-v5.
 
 Prints, from one run: environment steps/s (unwrapped and through ``make``) against the physics
-floor (the same actions from the same states through raw ``mj_step(nstep=frame_skip)``),
-reference generation time, ``import`` + ``make`` time, vector-env throughput with 1 and 2
-processes, SB3 SAC training steps/s, and the peak memory of one environment. Every timing is
-the median of repeated runs, with min and max.
+floor (the same actions from the same states through raw ``mj_step(nstep=frame_skip)``), a
+bare step that does only what any environment with bh-dyn-v0's observation must (which bounds
+what its full step can reach), reference generation time, ``import`` + ``make`` time,
+vector-env throughput with 1 and 2 processes, SB3 SAC training steps/s, and the peak memory of
+one environment. Every timing is the median of repeated runs, with min and max.
 
     python benchmarks/perf_env.py                 # full sizes (a few minutes on 2 cores)
     python benchmarks/perf_env.py --quick         # tiny sizes, a smoke check of the script
@@ -35,6 +36,7 @@ import numpy as np
 import tyro
 
 import bh_dyn_env
+from bh_dyn_env.envs.bh_dyn_v0 import BHDynEnv
 
 TARGETS = {
     "bh-dyn-v0 unwrapped / floor": (">=", 0.85),
@@ -143,30 +145,56 @@ def time_floor(env: gym.Env, actions: np.ndarray, resets: dict) -> tuple[float, 
     return elapsed, data.qpos.copy()
 
 
+class BareStepEnv(BHDynEnv):
+    """bh-dyn-v0 whose step does only what any environment with its observation must: clip the
+    action into ``ctrl``, step the physics, fill ``cfrc_ext`` and gather the observation. No
+    action check, reward, tracking or ``info``: its rate bounds what the full step can reach."""
+
+    def step(self, action):
+        np.minimum(np.maximum(action, self._ctrl_low), self._ctrl_high, out=self._ctrl)
+        mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        mujoco.mj_rnePostConstraint(self.model, self.data)
+        return self._get_obs(), 0.0, False, False, {}
+
+
 def env_throughput(args: Args) -> dict:
     results = {}
     for env_id in ("bh-dyn-v0", "mo-bh-dyn-v0", "Humanoid-v5"):
         actions, resets, final = record_workload(env_id, args.steps)
-        unwrapped = mo_gym.make(env_id).unwrapped
         # gym.make as users call it; MO-Gymnasium's make only drops the scalar-reward checker.
-        made = (mo_gym.make if env_id.startswith("mo-") else gym.make)(env_id)
-        times = {"unwrapped": [], "make": [], "floor": []}
+        make = mo_gym.make if env_id.startswith("mo-") else gym.make
+        arms = {"unwrapped": mo_gym.make(env_id).unwrapped, "make": make(env_id)}
+        if env_id == "bh-dyn-v0":
+            arms["bare step"] = BareStepEnv()
+        times = {name: [] for name in ("floor", *arms)}
         for _ in range(args.repeats):
-            # The floor runs right before the unwrapped env, and make's run after it: each ratio of a repeat
-            # compares machine states a few seconds apart.
-            elapsed, qpos = time_floor(unwrapped, actions, resets)
+            # The floor runs right before the unwrapped env, and the other arms after it: each ratio of a
+            # repeat compares machine states a few seconds apart.
+            elapsed, qpos = time_floor(arms["unwrapped"], actions, resets)
             assert np.array_equal(qpos, final), f"{env_id} floor: not the same states as the environment"
             times["floor"].append(len(actions) / elapsed)
-            for name, env in (("unwrapped", unwrapped), ("make", made)):
+            for name, env in arms.items():
                 elapsed, qpos = time_env(env, actions, resets)
                 assert np.array_equal(qpos, final), f"{env_id} {name}: the workload did not replay"
                 times[name].append(len(actions) / elapsed)
         results[env_id] = {name: summary(v) for name, v in times.items()}
-        for name in ("unwrapped", "make"):
+        for name in arms:
             ratios = [e / f for e, f in zip(times[name], times["floor"], strict=True)]
             results[env_id][f"{name} / floor"] = summary(ratios)
         results[env_id]["episodes"] = len(resets)
+        if "bare step" in arms:
+            results[env_id]["headroom"] = step_headroom(times)
     return results
+
+
+def step_headroom(times: dict[str, list[float]]) -> dict:
+    """Per repeat, in µs per step: what the full step adds to the bare one (action check, reward, tracking,
+    ``info``), and what the target ratio to the floor leaves for that."""
+    target = TARGETS["bh-dyn-v0 unwrapped / floor"][1]
+    per_step = {name: [1e6 / rate for rate in rates] for name, rates in times.items()}
+    added = [s - b for s, b in zip(per_step["unwrapped"], per_step["bare step"], strict=True)]
+    left = [f / target - b for f, b in zip(per_step["floor"], per_step["bare step"], strict=True)]
+    return {"floor_us": summary(per_step["floor"]), "added_us": summary(added), "left_us": summary(left)}
 
 
 def profile_step(args: Args) -> dict:
@@ -383,7 +411,14 @@ def report_env(figures: dict, args: Args) -> None:
             f"unwrapped/floor {fmt(r['unwrapped / floor'], digits=3)}   make/floor {fmt(r['make / floor'], digits=3)}"
         )
         print(f"{'':14s} {ratios}   ({r['episodes']} episodes)")
-    ratio = figures["env"]["bh-dyn-v0"]["unwrapped / floor"]["median"]
+    bh = figures["env"]["bh-dyn-v0"]
+    headroom = bh["headroom"]
+    print(f"bh-dyn-v0 bare step (clip, physics, cfrc_ext, observation) {fmt(bh['bare step'])}   "
+          f"bare/floor {fmt(bh['bare step / floor'], digits=3)}")  # fmt: skip
+    print(f"{'':14s} per step: floor {fmt(headroom['floor_us'], ' µs', 1)}; the full step adds to the bare one "
+          f"{fmt(headroom['added_us'], ' µs', 1)},")  # fmt: skip
+    print(f"{'':14s} where the target leaves it {fmt(headroom['left_us'], ' µs', 1)}")
+    ratio = bh["unwrapped / floor"]["median"]
     print(f"bh-dyn-v0 unwrapped / floor = {ratio:.3f}: {verdict('bh-dyn-v0 unwrapped / floor', ratio)}")
 
 

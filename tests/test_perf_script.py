@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -34,6 +35,9 @@ def test_perf_script_prints_every_figure(tmp_path):
     for figure in (
         "unwrapped/floor",
         "make/floor",
+        "bare/floor",
+        "the full step adds to the bare one",
+        "where the target leaves it",
         "reference, 30 s of gait",
         "import bh_dyn_env",
         "gym.make('bh-dyn-v0'), shipped cache",
@@ -56,6 +60,10 @@ def test_perf_script_prints_every_figure(tmp_path):
     for env_id in ("bh-dyn-v0", "mo-bh-dyn-v0", "Humanoid-v5"):
         assert figures["env"][env_id]["floor"]["median"] > 0
         assert figures["env"][env_id]["unwrapped / floor"]["median"] > 0
+    bh = figures["env"]["bh-dyn-v0"]
+    assert bh["bare step / floor"]["median"] > 0
+    # µs per step from the same repeats as the rates: the slowest floor repeat is the longest step
+    assert bh["headroom"]["floor_us"]["max"] == pytest.approx(1e6 / bh["floor"]["min"])
     # --quick: 20 SAC updates per arm in 2 interleaved rounds, one ratio per round
     assert figures["sac"]["updates_per_arm"] == 20 and "2 interleaved rounds" in text
     sac = figures["sac"]["bh-dyn-v0 / Humanoid-v5"]
@@ -63,6 +71,25 @@ def test_perf_script_prints_every_figure(tmp_path):
     for arm in perf_env.SAC_ARMS:  # the env's own time within each training round
         share = figures["sac"][arm]["env_share"]
         assert 0 < share["min"] <= share["median"] <= share["max"] < 1, arm
+
+
+def test_step_headroom_is_what_the_full_step_adds_against_what_the_target_leaves():
+    """Floor 100 µs, bare step 125 µs, full step 200 µs: the full step adds 75 µs, and 0.85 leaves
+    100 / 0.85 - 125 µs for it (negative: even the bare step is slower than the target)."""
+    headroom = perf_env.step_headroom({"floor": [10_000.0], "bare step": [8_000.0], "unwrapped": [5_000.0]})
+    assert headroom["floor_us"]["median"] == pytest.approx(100.0)
+    assert headroom["added_us"]["median"] == pytest.approx(75.0)
+    assert headroom["left_us"]["median"] == pytest.approx(100.0 / 0.85 - 125.0)
+
+
+def test_the_bare_step_replays_the_environments_states():
+    """The bare step takes the environment's physics path: the same workload ends in the same state."""
+    actions, resets, final = perf_env.record_workload("bh-dyn-v0", 60)
+    env = perf_env.BareStepEnv()
+    _, qpos = perf_env.time_env(env, actions, resets)
+    observation, *_ = env.step(env.action_space.sample())
+    assert np.array_equal(qpos, final)
+    assert env.observation_space.contains(observation)
 
 
 def test_memory_script_reports_growth(tmp_path):
@@ -93,7 +120,6 @@ def test_cold_starts_run_without_the_gl_backend(monkeypatch):
 def test_peak_rss_is_the_measured_interpreters_own():
     """The memory figure is the fresh interpreter's own peak: ru_maxrss, which it used to read, keeps the peak of
     the process that forked it, and all fourteen tabled runs reported the perf script's own memory with it."""
-    import numpy as np
 
     held = np.ones(300 * 2**20 // 8)  # 300 MB resident in the forking process
     figure = perf_env.run_fresh(perf_env.MEMORY_CODE.replace("STEPS", "10"))["peak_rss_mb"]
@@ -126,7 +152,6 @@ def test_stance_forces_reproduce_the_motion():
 
     import gymnasium as gym
     import mujoco
-    import numpy as np
     import reference_accuracy
 
     from bh_dyn_env.reference.ik import FootFrame
