@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import os
+import platform
 import statistics
 import subprocess
 import sys
@@ -475,8 +476,22 @@ SECTIONS = {
 }
 
 
+def versions() -> dict[str, str | int]:
+    """What the figures were measured with: runs under other releases or machines compare apart."""
+    return {
+        "bh_dyn_env": bh_dyn_env.__version__,
+        "mujoco": mujoco.__version__,
+        "gymnasium": gym.__version__,
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+        "cpus": os.cpu_count(),
+    }
+
+
 def main(args: Args) -> dict:
-    print(f"bh-dyn-env {bh_dyn_env.__version__}, MuJoCo {mujoco.__version__}, {os.cpu_count()} CPUs, "
+    run = versions()
+    print(f"bh-dyn-env {run['bh_dyn_env']}, MuJoCo {run['mujoco']}, Gymnasium {run['gymnasium']}, "
+          f"NumPy {run['numpy']}, Python {run['python']}, {run['cpus']} CPUs, "
           f"steps={args.steps}, repeats={args.repeats}")  # fmt: skip
     figures = {}
     for name in args.sections:
@@ -484,7 +499,7 @@ def main(args: Args) -> dict:
         figures[name] = measure(args)
         report(figures, args)
     if args.json_out:
-        args.json_out.write_text(json.dumps(figures, indent=2, default=str))
+        args.json_out.write_text(json.dumps({"versions": run, **figures}, indent=2, default=str))
     return figures
 
 

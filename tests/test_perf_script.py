@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -185,7 +186,9 @@ def test_perf_script_runs_only_the_sections_asked_for(tmp_path):
     assert "SB3 SAC" not in result.stdout and "Cold starts" not in result.stdout
     profile = result.stdout.split("== cProfile")[1]
     assert "mj_step" in profile and "bh_dyn_v0.py" in profile  # the physics and the env's own step
-    assert list(json.loads(out.read_text())) == ["env", "profile"]
+    written = json.loads(out.read_text())
+    assert list(written) == ["versions", "env", "profile"]
+    assert written["versions"]["mujoco"] == mujoco.__version__  # the subprocess runs this interpreter
 
 
 def test_action_noise_script_measures_the_applied_noise():
