@@ -121,7 +121,6 @@ def test_cold_starts_run_without_the_gl_backend(monkeypatch):
 def test_peak_rss_is_the_measured_interpreters_own():
     """The memory figure is the fresh interpreter's own peak: ru_maxrss, which it used to read, keeps the peak of
     the process that forked it, and all fourteen tabled runs reported the perf script's own memory with it."""
-
     held = np.ones(300 * 2**20 // 8)  # 300 MB resident in the forking process
     figure = perf_env.run_fresh(perf_env.MEMORY_CODE.replace("STEPS", "10"))["peak_rss_mb"]
     assert 20 < figure < held.nbytes / 2**20
@@ -152,7 +151,6 @@ def test_stance_forces_reproduce_the_motion():
     import copy
 
     import gymnasium as gym
-    import mujoco
     import reference_accuracy
 
     from bh_dyn_env.reference.ik import FootFrame
