@@ -205,7 +205,10 @@ class MassScale(_ModelScale):
 
     Args:
         env: A MuJoCo environment, not already wrapped in ``MassScale``.
-        scale: Mass factor for all links, or a ``(low, high)`` range sampled per link.
+        scale: Mass factor for all links, or a ``(low, high)`` range sampled per link. It may not
+            take a link's mass or principal inertia below ``mujoco.mjMINVAL`` (1e-15), which
+            MuJoCo's compiler refuses for a moving body: below it the simulation warns of a
+            singular inertia matrix and steps on, unphysically.
 
     Example:
         >>> import gymnasium as gym
@@ -220,6 +223,13 @@ class MassScale(_ModelScale):
         model = env.unwrapped.model
         self._mass = model.body_mass.copy()
         self._inertia = model.body_inertia.copy()
+        # Massless bodies (the world, a frame welded to a link) are the model's own and stay so.
+        values = np.concatenate([self._mass, self._inertia.ravel()])
+        smallest_scale = self._scale[0] if isinstance(self._scale, tuple) else self._scale
+        lowest = values[values >= mujoco.mjMINVAL].min(initial=np.inf) * smallest_scale
+        if lowest < mujoco.mjMINVAL:
+            limit = f"MuJoCo's minimum for a moving body, mjMINVAL ({mujoco.mjMINVAL:g})"
+            raise ValueError(f"scale {scale!r} gives a link a mass or inertia of {lowest:.3g}, below {limit}")
 
     def _apply(self) -> None:
         base = self.env.unwrapped
@@ -234,8 +244,10 @@ class ObservationNoise(_SeededWrapper, gym.ObservationWrapper):
     """Additive Gaussian noise on every observation entry.
 
     Args:
-        env: An environment with a ``Box`` observation space.
-        sigma: Standard deviation, one number or one per observation entry.
+        env: An environment with a ``Box`` observation space of floats.
+        sigma: Standard deviation, one number or one per observation entry, at most 1% of the
+            largest number of the space's dtype: NumPy's standard normal draws stay below 14 in
+            size, so the noise never overflows to infinity.
 
     Example:
         >>> import gymnasium as gym
@@ -246,9 +258,14 @@ class ObservationNoise(_SeededWrapper, gym.ObservationWrapper):
     """
 
     def __init__(self, env: gym.Env, sigma: float | np.ndarray = 0.01):
-        if not isinstance(env.observation_space, gym.spaces.Box):
-            raise ValueError(f"ObservationNoise needs a Box observation space, got {env.observation_space}")
-        sigma_array = nonnegative_array("sigma", sigma, env.observation_space.shape)
+        space = env.observation_space
+        if not (isinstance(space, gym.spaces.Box) and np.issubdtype(space.dtype, np.floating)):
+            # Noisy floats cast back to an integer dtype would wrap around or truncate.
+            raise ValueError(f"ObservationNoise needs a Box observation space of floats, got {space}")
+        sigma_array = nonnegative_array("sigma", sigma, space.shape)
+        limit, largest = float(np.finfo(space.dtype).max) / 100, float(sigma_array.max(initial=0.0))
+        if largest > limit:
+            raise ValueError(f"sigma must be at most {limit:.3g} for a {space.dtype} observation, got {largest:.3g}")
         _SeededWrapper.__init__(self, env, sigma=sigma)
         self._sigma = sigma_array
 

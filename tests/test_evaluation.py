@@ -200,6 +200,33 @@ def test_friction_scale_at_its_limit_simulates():
     assert not env.unwrapped.diverged
 
 
+def test_mass_scale_at_its_limit_simulates():
+    """At the smallest scale MassScale accepts, the lightest link's inertia is mujoco.mjMINVAL and MuJoCo steps
+    the model without a warning or a divergence."""
+    model = gym.make("bh-dyn-v0").unwrapped.model
+    values = np.concatenate([model.body_mass, model.body_inertia.ravel()])
+    lowest = values[values > 0].min()
+    env = MassScale(gym.make("bh-dyn-v0", terminate_when_unhealthy=False), scale=mujoco.mjMINVAL / lowest)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    scaled = env.unwrapped.model
+    assert min(scaled.body_mass[1:].min(), scaled.body_inertia[1:].min()) == pytest.approx(mujoco.mjMINVAL)
+    for _ in range(30):
+        observation, reward, *_ = env.step(env.action_space.sample())
+        assert np.isfinite(observation).all() and np.isfinite(reward)
+    assert [w.number for w in env.unwrapped.data.warning] == [0] * len(env.unwrapped.data.warning)
+
+
+def test_observation_noise_at_its_limit_stays_finite():
+    """The largest sigma ObservationNoise accepts, 1% of float64's largest number, leaves every entry finite."""
+    env = ObservationNoise(gym.make("bh-dyn-v0"), sigma=np.finfo(np.float64).max / 100)
+    observation, _ = env.reset(seed=0)
+    env.action_space.seed(0)
+    observations = [observation] + [env.step(env.action_space.sample())[0] for _ in range(20)]
+    assert np.isfinite(observations).all()
+    assert np.abs(observations).max() > 1e305  # the noise is as large as asked, not clipped
+
+
 def test_observation_noise_statistics():
     """Observation noise has the requested standard deviation."""
     env = ObservationNoise(gym.make("bh-dyn-v0", terminate_when_unhealthy=False), sigma=0.1)
@@ -413,6 +440,14 @@ def test_scales_and_push_accept_arrays_and_any_humanoid():
 
 SCALE = "scale must be a positive number or a (low, high) pair of them, got "
 SIGMA = "sigma must be a number or an array of shape (455,), got "
+
+
+def _uint8_observations(env: gym.Env) -> gym.Env:
+    """``env`` with its observations as bytes, as an image env's are."""
+    space = gym.spaces.Box(0, 255, env.observation_space.shape, np.uint8)
+    return gym.wrappers.TransformObservation(env, lambda obs: np.clip(obs, 0, 255).astype(np.uint8), space)
+
+
 ROUGH_SCENE = {"xml_file": "scene_rough.xml"}
 
 
@@ -448,7 +483,18 @@ ROUGH_SCENE = {"xml_file": "scene_rough.xml"}
         # Finer than the height field's samples: the bump grid asked for hundreds of TiB.
         (lambda: RoughTerrain(gym.make("bh-dyn-v0", **ROUGH_SCENE), wavelength=1e-6), "spacing (0.05 m), got 1e-06"),
         (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma="0.05"), SIGMA + "'0.05'"),
-        (lambda: ObservationNoise(gym.make("FrozenLake-v1")), "needs a Box observation space, got Discrete(16)"),
+        (lambda: ObservationNoise(gym.make("FrozenLake-v1")), "a Box observation space of floats, got Discrete(16)"),
+        # Noisy bytes wrapped around or were truncated.
+        (lambda: ObservationNoise(_uint8_observations(gym.make("bh-dyn-v0"))), "got Box(0, 255, (455,), uint8)"),
+        # At 1e308, 35 of the first observation's 455 entries came out infinite.
+        (lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma=1e308), "at most 1.8e+306 for a float64 observation"),
+        (
+            lambda: ObservationNoise(gym.make("bh-dyn-v0"), sigma=np.r_[np.full(454, 0.1), 2e306]),
+            "at most 1.8e+306 for a float64 observation, got 2e+306",
+        ),
+        # Links of 1e-21 to 1e-19 kg: MuJoCo warned of a singular inertia matrix and stepped on.
+        (lambda: MassScale(gym.make("bh-dyn-v0"), scale=1e-20), "gives a link a mass or inertia of 6.05e-25, below"),
+        (lambda: MassScale(gym.make("bh-dyn-v0"), scale=(1e-12, 1.0)), "of 6.05e-17, below MuJoCo's minimum"),
         (lambda: Push(gym.make("CartPole-v1"), root_body="pole"), "Push needs a MuJoCo environment"),
         (lambda: FrictionScale(gym.make("CartPole-v1")), "FrictionScale needs a MuJoCo environment"),
         (lambda: RoughTerrain(gym.make("CartPole-v1")), "RoughTerrain needs a MuJoCo environment"),
