@@ -201,7 +201,7 @@ def test_friction_scale_at_its_limit_simulates():
 
 
 def test_mass_scale_at_its_limit_simulates():
-    """At the smallest scale MassScale accepts, the lightest link's inertia is mujoco.mjMINVAL and MuJoCo steps
+    """At the smallest scale MassScale accepts, the smallest principal inertia is mujoco.mjMINVAL and MuJoCo steps
     the model without a warning or a divergence."""
     model = gym.make("bh-dyn-v0").unwrapped.model
     values = np.concatenate([model.body_mass, model.body_inertia.ravel()])
