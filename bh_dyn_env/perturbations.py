@@ -162,6 +162,11 @@ class _ModelScale(_SeededWrapper):
         self._apply()
         return self.env.reset(seed=seed, options=options)
 
+    @property
+    def _extremes(self) -> tuple[float, float]:
+        """The smallest and largest factor the scale applies."""
+        return self._scale if isinstance(self._scale, tuple) else (self._scale, self._scale)
+
     def _apply(self) -> None:
         raise NotImplementedError
 
@@ -190,8 +195,7 @@ class FrictionScale(_ModelScale):
     def __init__(self, env: gym.Env, scale: Scale = (0.5, 1.5)):
         super().__init__(env, scale)
         self._nominal = env.unwrapped.model.geom_friction[:, 0].copy()
-        largest_scale = self._scale[1] if isinstance(self._scale, tuple) else self._scale
-        highest = self._nominal.max(initial=0.0) * largest_scale
+        highest = self._nominal.max(initial=0.0) * self._extremes[1]
         if highest > mujoco.mjMAXVAL:
             limit = f"MuJoCo's limit mjMAXVAL ({mujoco.mjMAXVAL:g})"
             raise ValueError(f"scale {scale!r} gives a friction of {highest:.3g}, above {limit}")
@@ -225,8 +229,7 @@ class MassScale(_ModelScale):
         self._inertia = model.body_inertia.copy()
         # Massless bodies (the world, a frame welded to a link) are the model's own and stay so.
         values = np.concatenate([self._mass, self._inertia.ravel()])
-        smallest_scale = self._scale[0] if isinstance(self._scale, tuple) else self._scale
-        lowest = values[values >= mujoco.mjMINVAL].min(initial=np.inf) * smallest_scale
+        lowest = values[values >= mujoco.mjMINVAL].min(initial=np.inf) * self._extremes[0]
         if lowest < mujoco.mjMINVAL:
             limit = f"MuJoCo's minimum for a moving body, mjMINVAL ({mujoco.mjMINVAL:g})"
             raise ValueError(f"scale {scale!r} gives a link a mass or inertia of {lowest:.3g}, below {limit}")
