@@ -4,8 +4,9 @@ Prints, from one run: environment steps/s (unwrapped and through ``make``) again
 floor (the same actions from the same states through raw ``mj_step(nstep=frame_skip)``), a
 bare step that does only what any environment with bh-dyn-v0's observation must (which bounds
 what its full step can reach), reference generation time, ``import`` + ``make`` time,
-vector-env throughput with 1 and 2 processes, SB3 SAC training steps/s, and the peak memory of
-one environment. Every timing is the median of repeated runs, with min and max.
+vector-env throughput with 1 and 2 processes (beside Humanoid-v5's, with the share of the workers'
+time their environments take), SB3 SAC training steps/s, and the peak memory of one environment.
+Every timing is the median of repeated runs, with min and max.
 
     python benchmarks/perf_env.py                 # full sizes (a few minutes on 2 cores)
     python benchmarks/perf_env.py --quick         # tiny sizes, a smoke check of the script
@@ -286,45 +287,6 @@ def round_order(arms: list, round_index: int) -> list:
     return arms if round_index % 2 == 0 else arms[::-1]
 
 
-def async_rate(processes: int, steps: int) -> float:
-    """Environment steps/s of an AsyncVectorEnv of bh-dyn-v0 with ``processes`` workers, all workers together
-    (start-up excluded). A sub-env's call after its episode ended only resets it (Gymnasium's next-step
-    autoreset), and is not counted."""
-    envs = gym.vector.AsyncVectorEnv([lambda: gym.make("bh-dyn-v0") for _ in range(processes)])
-    envs.reset(seed=0)
-    actions = np.random.default_rng(0).uniform(-1, 1, (steps, processes, 14)).astype(np.float32)
-    ended = np.zeros(processes, dtype=bool)
-    stepped = 0
-    start = time.perf_counter()
-    for action in actions:
-        stepped += processes - int(ended.sum())
-        _, _, terminated, truncated, _ = envs.step(action)
-        ended = terminated | truncated
-    rate = stepped / (time.perf_counter() - start)
-    envs.close()
-    return rate
-
-
-def vector_throughput(args: Args) -> dict:
-    """Throughput with 1 and 2 processes, in interleaved rounds (see `sac_throughput`)."""
-    rates = {1: [], 2: []}
-    for round_index in range(args.repeats):
-        for processes in round_order([1, 2], round_index):
-            rates[processes].append(async_rate(processes, args.vector_steps))
-    results = {n: summary(v) for n, v in rates.items()}
-    results["2 / 1"] = summary([two / one for one, two in zip(rates[1], rates[2], strict=True)])
-    return results
-
-
-SAC_ARMS = {
-    "bh-dyn-v0": ("bh-dyn-v0", {}),
-    "Humanoid-v5": ("Humanoid-v5", {}),
-    # Table II's 455-dim observation makes SAC's networks larger than Humanoid's 348; without
-    # cfrc_ext it has 347 dims (and skips mj_rnePostConstraint), near enough to tell the input's cost.
-    "bh-dyn-v0, 347-dim obs": ("bh-dyn-v0", {"include_cfrc_ext_in_observation": False}),
-}
-
-
 class StepClock(gym.Wrapper):
     """Sums the wall time spent in the wrapped environment's ``step`` and ``reset``."""
 
@@ -343,6 +305,61 @@ class StepClock(gym.Wrapper):
         result = self.env.reset(**kwargs)
         self.seconds += time.perf_counter() - start
         return result
+
+
+VECTOR_ENVS = ("bh-dyn-v0", "Humanoid-v5")  # Gymnasium's own env: what its vector envs reach in the same harness
+
+
+def async_rate(env_id: str, processes: int, steps: int) -> tuple[float, float]:
+    """Environment steps/s of an AsyncVectorEnv of ``env_id`` with ``processes`` workers, all workers together
+    (start-up excluded), and the share of the workers' time spent in their environments' ``step`` and
+    ``reset``; the rest is the vector env's pipes, pickling and waiting on the main process. A sub-env's
+    call after its episode ended only resets it (Gymnasium's next-step autoreset), and is not counted."""
+    envs = gym.vector.AsyncVectorEnv([lambda: StepClock(gym.make(env_id)) for _ in range(processes)])
+    envs.reset(seed=0)
+    actions = np.random.default_rng(0).uniform(-1, 1, (steps, *envs.action_space.shape)).astype(np.float32)
+    ended = np.zeros(processes, dtype=bool)
+    stepped = 0
+    env_seconds = sum(envs.get_attr("seconds"))
+    start = time.perf_counter()
+    for action in actions:
+        stepped += processes - int(ended.sum())
+        _, _, terminated, truncated, _ = envs.step(action)
+        ended = terminated | truncated
+    elapsed = time.perf_counter() - start
+    env_seconds = sum(envs.get_attr("seconds")) - env_seconds
+    envs.close()
+    return stepped / elapsed, env_seconds / (processes * elapsed)
+
+
+def vector_throughput(args: Args) -> dict:
+    """Throughput with 1 and 2 processes, in interleaved rounds (see `sac_throughput`)."""
+    arms = [(env_id, processes) for env_id in VECTOR_ENVS for processes in (1, 2)]
+    rates, shares = {arm: [] for arm in arms}, {arm: [] for arm in arms}
+    for round_index in range(args.repeats):
+        for arm in round_order(arms, round_index):
+            rate, share = async_rate(*arm, args.vector_steps)
+            rates[arm].append(rate)
+            shares[arm].append(share)
+    results = {}
+    for env_id in VECTOR_ENVS:
+        one, two = rates[env_id, 1], rates[env_id, 2]
+        results[env_id] = {
+            1: summary(one),
+            2: summary(two),
+            "2 / 1": summary([b / a for a, b in zip(one, two, strict=True)]),
+            "env_share": {n: summary(shares[env_id, n]) for n in (1, 2)},
+        }
+    return results
+
+
+SAC_ARMS = {
+    "bh-dyn-v0": ("bh-dyn-v0", {}),
+    "Humanoid-v5": ("Humanoid-v5", {}),
+    # Table II's 455-dim observation makes SAC's networks larger than Humanoid's 348; without
+    # cfrc_ext it has 347 dims (and skips mj_rnePostConstraint), near enough to tell the input's cost.
+    "bh-dyn-v0, 347-dim obs": ("bh-dyn-v0", {"include_cfrc_ext_in_observation": False}),
+}
 
 
 def sac_model(env_id: str, kwargs: dict, warmup: int, seed: int = 0):
@@ -398,6 +415,11 @@ def fmt(s: dict, unit: str = "", digits: int = 0) -> str:
     return f"{s['median']:,.{digits}f}{unit} (min {s['min']:,.{digits}f}, max {s['max']:,.{digits}f})"
 
 
+def percent(s: dict) -> str:
+    """A share's median with min and max."""
+    return f"{s['median']:.1%} (min {s['min']:.1%}, max {s['max']:.1%})"
+
+
 def verdict(name: str, value: float) -> str:
     op, bound = TARGETS[name]
     ok = value >= bound if op == ">=" else value <= bound
@@ -440,11 +462,14 @@ def report_cold(figures: dict, args: Args) -> None:
 
 
 def report_vector(figures: dict, args: Args) -> None:
-    vector = figures["vector"]
-    print("\n== AsyncVectorEnv throughput, bh-dyn-v0 (environment steps/s, all workers, reset-only calls left out) ==")
-    ratio = vector["2 / 1"]
-    print(f"1 process {fmt(vector[1])}   2 processes {fmt(vector[2])}   "
-          f"2/1 = {fmt(ratio, digits=2)}: {verdict('async 2 / 1 processes', ratio['median'])}")  # fmt: skip
+    print("\n== AsyncVectorEnv throughput (environment steps/s, all workers, reset-only calls left out) ==")
+    for env_id, r in figures["vector"].items():
+        shares = r["env_share"]
+        print(f"{env_id:14s} 1 process {fmt(r[1])}   2 processes {fmt(r[2])}   2/1 {fmt(r['2 / 1'], digits=2)}")
+        print(f"{'':14s} workers' time in the environment: 1 process {percent(shares[1])}, "
+              f"2 processes {percent(shares[2])}")  # fmt: skip
+    ratio = figures["vector"]["bh-dyn-v0"]["2 / 1"]
+    print(f"bh-dyn-v0 2 processes / 1 = {fmt(ratio, digits=2)}: {verdict('async 2 / 1 processes', ratio['median'])}")
 
 
 def report_sac(figures: dict, args: Args) -> None:
@@ -453,9 +478,8 @@ def report_sac(figures: dict, args: Args) -> None:
           "rounds, batch 256, 1 torch thread ==")  # fmt: skip
     for label in SAC_ARMS:
         arm = sac[label]
-        share = arm["env_share"]
-        print(f"{label:24s} obs {arm['obs_dim']:3d}   {fmt(arm['steps_per_s'], digits=1)}   env share of "
-              f"training time {share['median']:.1%} (min {share['min']:.1%}, max {share['max']:.1%})")  # fmt: skip
+        print(f"{label:24s} obs {arm['obs_dim']:3d}   {fmt(arm['steps_per_s'], digits=1)}   "
+              f"env share of training time {percent(arm['env_share'])}")  # fmt: skip
     ratio = sac["bh-dyn-v0 / Humanoid-v5"]
     target = verdict("SAC bh-dyn-v0 / Humanoid-v5", ratio["median"])
     print(f"bh-dyn-v0 / Humanoid-v5 = {fmt(ratio, digits=3)}: {target}")

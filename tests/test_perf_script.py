@@ -45,6 +45,7 @@ def test_perf_script_prints_every_figure(tmp_path):
         "peak RSS",
         "1 process",
         "2 processes",
+        "workers' time in the environment",
         "SB3 SAC training steps/s",
         "bh-dyn-v0 / Humanoid-v5",
         "347-dim observation / Humanoid-v5",
@@ -69,6 +70,12 @@ def test_perf_script_prints_every_figure(tmp_path):
     assert figures["sac"]["updates_per_arm"] == 20 and "2 interleaved rounds" in text
     sac = figures["sac"]["bh-dyn-v0 / Humanoid-v5"]
     assert sac["min"] <= sac["median"] <= sac["max"] and sac["min"] > 0
+    for env_id in perf_env.VECTOR_ENVS:  # each vector env beside Gymnasium's own, with its workers' env time
+        vector = figures["vector"][env_id]
+        assert vector["2 / 1"]["median"] > 0
+        for processes in ("1", "2"):
+            share = vector["env_share"][processes]
+            assert 0 < share["min"] <= share["median"] <= share["max"] < 1, (env_id, processes)
     for arm in perf_env.SAC_ARMS:  # the env's own time within each training round
         share = figures["sac"][arm]["env_share"]
         assert 0 < share["min"] <= share["median"] <= share["max"] < 1, arm
