@@ -44,6 +44,15 @@ def real_pair(value: object) -> tuple[float, float] | None:
     return (first, second) if numeric else None
 
 
+def unknown_fields(values: dict, dataclass: type) -> str:
+    """The keys of ``values`` that name no field of ``dataclass``, listed for a message ("" if none).
+
+    Keys of any type: a dict from YAML or user code may hold an int key, which ``sorted`` would not mix with str.
+    """
+    fields = dataclass.__dataclass_fields__
+    return ", ".join(sorted(key if isinstance(key, str) else repr(key) for key in values if key not in fields))
+
+
 def refuse_masked(name: str, value: object) -> None:
     """A ValueError naming ``name`` if ``value`` is a masked array with masked entries: NumPy's conversions
     drop the mask and would take the hidden values as given."""

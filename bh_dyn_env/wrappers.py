@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium.spaces import Box
 from numpy.typing import ArrayLike
 
-from bh_dyn_env._checks import checked_action, is_finite_number, mujoco_base, nonnegative_array
+from bh_dyn_env._checks import checked_action, is_finite_number, mujoco_base, nonnegative_array, unknown_fields
 from bh_dyn_env.reference import BipedSpec, GaitParameters
 from bh_dyn_env.reference.lipm import as_gait
 from bh_dyn_env.reference.tracking import ReferenceTracker
@@ -121,9 +121,9 @@ class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
 def _as_spec(spec: BipedSpec | dict) -> BipedSpec:
     """A BipedSpec, or one from a dict of its fields (what ``EnvSpec.from_json`` gives back)."""
     if isinstance(spec, dict):
-        unknown = set(spec) - set(BipedSpec.__dataclass_fields__)
+        unknown = unknown_fields(spec, BipedSpec)
         if unknown:
-            raise ValueError(f"spec has no field {', '.join(sorted(unknown))}")
+            raise ValueError(f"spec has no field {unknown}")
         missing = [f.name for f in dataclasses.fields(BipedSpec) if f.name not in spec and _required(f)]
         if missing:
             raise ValueError(f"spec lacks {', '.join(missing)}, which a BipedSpec requires, got {spec!r}")

@@ -239,6 +239,7 @@ def test_bad_gait_parameters_raise(changes, message):
         ({"dt": DT, "home": ["standing"]}, "home"),
         ({"use_cache": "no"}, "use_cache"),
         ({"gait": {"stride": 0.3}}, "gait has no parameter stride"),
+        ({"gait": {1: 0.3, "stride": 0.3}}, "gait has no parameter 1, stride"),  # sorted() raised a TypeError
         ({"model": "scene.xml"}, "model must be a mujoco.MjModel, got str"),  # pybind's TypeError before
     ],
 )
@@ -290,13 +291,17 @@ def test_biped_spec_holds_plain_tuples():
     [
         ({"max_step": -0.5}, "max_step"),  # stepped away from the target
         ({"damping": -1.0}, "damping"),
+        # Accepted before, and the solve then raised NumPy's LinAlgError: "Singular matrix".
+        ({"damping": 0.0}, "damping must be a number of at least 1e-12"),
+        ({"damping": 1e-30}, "damping must be a number of at least 1e-12"),
         ({"tolerance": float("nan")}, "tolerance"),
         ({"max_iterations": 0}, "max_iterations"),
         ({"max_iterations": 2.5}, "max_iterations"),
     ],
 )
 def test_bad_ik_settings_raise(bh_model, setting, message):
-    """IK settings that would make the solver step away, divide by a negative damping or never run are named."""
+    """IK settings that would make the solver step away, leave its orientation task singular (no damping)
+    or never run are named."""
     from bh_dyn_env.reference.ik import WholeBodyIK
 
     with pytest.raises(ValueError, match=message):

@@ -372,6 +372,8 @@ def test_tracking_wrapper_arguments_are_validated():
         LIPMTrackingReward(gym.make("Humanoid-v5"), None, gait)
     with pytest.raises(ValueError, match="spec lacks feet, leg_joints, which a BipedSpec requires"):
         LIPMTrackingReward(gym.make("Humanoid-v5"), {"root_body": "torso"}, gait)  # a TypeError before
+    with pytest.raises(ValueError, match="spec has no field 0, toes"):  # a TypeError from sorting the keys before
+        LIPMTrackingReward(gym.make("Humanoid-v5"), {"root_body": "torso", 0: 1, "toes": 2}, gait)
     with pytest.raises(ValueError, match="gait"):
         LIPMTrackingReward(gym.make("Humanoid-v5"), spec, 0.4)
     with pytest.raises(ValueError, match="step_lenght"):

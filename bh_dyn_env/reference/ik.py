@@ -29,6 +29,9 @@ __all__ = ["BipedSpec", "IKError", "WholeBodyIK"]
 _POSITION_ROWS = 9
 _ROWS = 15
 
+MIN_DAMPING = 1e-12
+"""The smallest damping accepted: some 4500 times the round-off (2.2e-16) of ``J^T J``'s unit-scale entries."""
+
 
 @dataclass(frozen=True)
 class BipedSpec:
@@ -96,8 +99,14 @@ def _horizontal_unit_vector(value: object) -> tuple[float, float, float] | None:
 
 def _check_tuning(damping: float, tolerance: float, max_iterations: int, max_step: float) -> None:
     """Raise a ValueError naming the first IK setting that would make the solver wrong or idle."""
-    if not (is_finite_number(damping) and damping >= 0):
-        raise ValueError(f"damping must be a non-negative number, got {damping!r}")
+    # The orientation task's normal matrix is singular by construction (projected into the position
+    # task's null space): only the damping makes it solvable, and a damping below round-off against
+    # its unit-scale entries leaves it singular in floating point.
+    if not (is_finite_number(damping) and damping >= MIN_DAMPING):
+        raise ValueError(
+            f"damping must be a number of at least {MIN_DAMPING:g} (a smaller one leaves the orientation task "
+            f"singular), got {damping!r}"
+        )
     for name, value in (("tolerance", tolerance), ("max_step", max_step)):
         if not (is_finite_number(value) and value > 0):
             raise ValueError(f"{name} must be a positive number, got {value!r}")
@@ -165,7 +174,8 @@ class WholeBodyIK:
     Args:
         model: The MuJoCo model; a private ``MjData`` is used, the model is not changed.
         spec: Names of the root body, feet and leg joints.
-        damping: Levenberg-Marquardt damping of both tasks (added to ``J^T J``).
+        damping: Levenberg-Marquardt damping of both tasks (added to ``J^T J``), at least
+            ``MIN_DAMPING`` (1e-12).
         tolerance: Convergence threshold on the largest step component (m or rad).
         max_iterations: Iteration cap per solve.
         max_step: Largest step component (m or rad) of one iteration; a longer step is

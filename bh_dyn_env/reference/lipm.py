@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bh_dyn_env._checks import finite_array, is_finite_number
+from bh_dyn_env._checks import finite_array, is_finite_number, unknown_fields
 
 __all__ = ["GaitParameters", "GaitPlan", "plan_gait"]
 
@@ -107,9 +107,9 @@ def as_gait(gait: GaitParameters | dict | None, default: GaitParameters) -> Gait
     if isinstance(gait, GaitParameters):
         return gait
     if isinstance(gait, dict):
-        unknown = set(gait) - set(GaitParameters.__dataclass_fields__)
+        unknown = unknown_fields(gait, GaitParameters)
         if unknown:
-            raise ValueError(f"gait has no parameter {', '.join(sorted(unknown))}")
+            raise ValueError(f"gait has no parameter {unknown}")
         return default.replace(**gait)
     raise ValueError(f"gait must be a GaitParameters, a dict of its fields or None, got {gait!r}")
 
