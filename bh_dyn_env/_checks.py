@@ -64,7 +64,10 @@ def checked_action(action: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
     """``action`` as an array of finite real numbers of ``shape``, or a ValueError saying what is wrong with it."""
     if type(action) is not np.ndarray:
         refuse_masked("action", action)
-        action = np.asarray(action)
+        try:
+            action = np.asarray(action)
+        except ValueError as error:  # a ragged nesting, which NumPy refuses without naming the argument
+            raise ValueError(f"action must be an array of real numbers of shape {shape}, got {action!r}") from error
     if action.dtype.kind not in "fiub":  # strings, objects and complex numbers are not actions
         raise ValueError(f"action must hold real numbers, got dtype {action.dtype}")
     if action.shape != shape:

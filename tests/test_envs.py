@@ -388,15 +388,16 @@ def test_observation_keywords():
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 @pytest.mark.parametrize(
-    "case", ["one short", "batched", "nan", "inf", "strings", "nones", "complex", "none", "masked"]
+    "case", ["one short", "batched", "ragged", "nan", "inf", "strings", "nones", "complex", "none", "masked"]
 )
 def test_bad_action_raises(env_id, case):
-    """Actions of the wrong shape, with NaN/inf, not of real numbers or with masked entries (NumPy drops the
-    mask) raise a ValueError saying so."""
+    """Actions of the wrong shape, ragged (NumPy's own error did not name the action), with NaN/inf, not of real
+    numbers or with masked entries (NumPy drops the mask) raise a ValueError saying so."""
     n = FACTS[env_id].action_size
     action, message = {
         "one short": (np.zeros(n - 1, dtype=np.float32), "shape"),
         "batched": (np.zeros((2, n), dtype=np.float32), "shape"),
+        "ragged": ([[0.0] * n, [0.0]], rf"action must be an array of real numbers of shape \({n},\)"),
         "nan": (np.full(n, np.nan, dtype=np.float32), "finite"),
         "inf": (np.r_[np.zeros(n - 1), np.inf].astype(np.float32), "finite"),
         "strings": (["0.5"] * n, "real numbers"),

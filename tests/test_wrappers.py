@@ -213,7 +213,7 @@ def test_unbounded_or_discrete_actions_are_refused(space):
 
 
 def test_wrong_action_is_named():
-    """An action of the wrong shape, not of numbers, or with masked entries raises a ValueError saying which."""
+    """An action of the wrong shape, not of numbers, with masked entries or ragged raises a ValueError saying which."""
     env = ActionNoise(RecordingEnv())
     env.reset(seed=0)
     with pytest.raises(ValueError, match="shape"):
@@ -222,6 +222,8 @@ def test_wrong_action_is_named():
         env.step(["0.5"] * env.action_space.shape[0])
     with pytest.raises(ValueError, match="action has masked entries"):
         env.step(np.ma.masked_invalid([0.5, np.nan, 0.5, 0.5]))
+    with pytest.raises(ValueError, match="action must be an array of real numbers of shape"):
+        env.step([[0.5, 0.5], [0.5]])
 
 
 def test_matrix_actions_pass_the_finiteness_check():
