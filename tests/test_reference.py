@@ -554,6 +554,14 @@ def test_unreachable_steps_raise(bh_model):
         generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(step_length=1.2), DT, use_cache=False)
 
 
+def test_a_swing_too_low_is_not_told_to_go_lower(bh_model):
+    """A swing foot kept on the floor is out of reach too (the swing knee and ankle meet their limits); the error
+    told users to reduce swing_height, which was already 0, and a higher swing is what reaches."""
+    with pytest.raises(IKError, match="reduce step_length or step_width, or change swing_height or com_height"):
+        generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(swing_height=0.0), DT, use_cache=False)
+    generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(swing_height=0.05), DT, use_cache=False)
+
+
 def test_a_failure_before_the_first_step_names_the_home_posture_too(bh_model):
     """A home posture the IK cannot hold fails before the first step, and the error names it beside the gait's
     parameters (it asked for shorter steps only); a failure in the walk does not."""

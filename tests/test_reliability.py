@@ -208,7 +208,7 @@ def test_any_gait_is_valid_or_refused(model, step_length, step_width, single, do
     try:
         reference = generate_reference(model, robot.BIPED_SPEC, gait, 0.01, use_cache=False)
     except IKError as error:
-        assert "reduce step_length, step_width or swing_height, or change com_height" in str(error)
+        assert "reduce step_length or step_width, or change swing_height or com_height" in str(error)
         return  # refused with a clear error: acceptable, never a silently wrong reference
     data = mujoco.MjData(model)
     for k in range(0, len(reference), 25):

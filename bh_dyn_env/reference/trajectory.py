@@ -312,8 +312,8 @@ def _solve(model, spec: BipedSpec, gait: GaitParameters, dt: float, key: str, ho
             home = "; or check the home posture: the feet still stand where it puts them" if standing else ""
             raise IKError(
                 f"the IK cannot reach the planned CoM and feet at t={k * dt:.3f} s "
-                f"(residual {residual:.2e}) within the joint limits; reduce step_length, step_width "
-                f"or swing_height, or change com_height{home}"
+                f"(residual {residual:.2e}) within the joint limits; reduce step_length or step_width, "
+                f"or change swing_height or com_height{home}"
             )
         qpos[k] = q
     return ReferenceTrajectory(
