@@ -218,7 +218,7 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     | `efficiency_form`                            | **str**                 | `"bounded"`        | `"bounded"` or `"paper"` (see Rewards) |
     | `efficiency_epsilon`                         | **float**               | `1e-3`             | $\epsilon$ (J, or W for `"paper"`) |
     | `ctrl_cost_weight`                           | **float**               | `0.1`              | $w_{ctrl}$ |
-    | `use_reference`                              | **bool**                | `True`             | `False` removes the robustness term (the paper's "without trajectory") |
+    | `use_reference`                              | **bool**                | `True`             | `False` removes the robustness term (the paper's "without trajectory"); the reference is still generated, for `info`'s targets and the gait phase, so `gait` must still be reachable and its durations whole multiples of the control period |
     | `gait`                                       | **GaitParameters**      | `GaitParameters()` | Step length and width, support durations, CoM and swing heights of the reference; a dict of its fields also works |
     | `terminate_when_unhealthy`                   | **bool**                | `True`             | End the episode when unhealthy |
     | `healthy_z_range`                            | **tuple[float, float]** | `(0.8, 1.5)`       | Healthy waist heights (m) |

@@ -158,7 +158,7 @@ class HumanoidLIPMEnv(BHDynEnv):
     | `efficiency_form`                            | **str**                 | `"bounded"`        | `"bounded"` or `"paper"` |
     | `efficiency_epsilon`                         | **float**               | `1e-3`             | $\epsilon$ (J, or W for `"paper"`) |
     | `ctrl_cost_weight`                           | **float**               | `0.1`              | $w_{ctrl}$ |
-    | `use_reference`                              | **bool**                | `True`             | `False` removes the robustness term |
+    | `use_reference`                              | **bool**                | `True`             | `False` removes the robustness term; the reference is still generated, for `info`'s targets and the gait phase, so `gait` must still be reachable and its durations whole multiples of the control period |
     | `gait`                                       | **GaitParameters**      | `humanoid_model.GAIT` | The reference's gait (see Reference Gait); a dict of fields changes the default one |
     | `terminate_when_unhealthy`                   | **bool**                | `True`             | End the episode when unhealthy |
     | `healthy_z_range`                            | **tuple[float, float]** | `(1.0, 2.0)`       | Healthy torso heights (m) |
