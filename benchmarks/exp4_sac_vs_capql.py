@@ -56,7 +56,10 @@ class Args(ExperimentArgs):
     def check(self) -> None:
         super().check()
         self.sac.check()
-        self.robustness.check(self.env_id, self.parsed_env_kwargs())
+        # Each arm's final policy is evaluated on the environment it trained on: CAPQL's is mo_env_id.
+        trained_on = {"sac": self.env_id, "capql": self.mo_env_id}
+        for env_id in dict.fromkeys(trained_on[arm] for arm in self.arms):
+            self.robustness.check(env_id, self.parsed_env_kwargs())
         self.capql.check()
 
 

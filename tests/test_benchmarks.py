@@ -590,7 +590,7 @@ def test_report_without_an_arms_timing(smoke_root, tmp_path):
         (["--env-kwargs", '{"no_such_option": 1}'], "no_such_option"),
         (["--front.weights", "0.5,0.5"], "front.weights: '0.5,0.5' has 2 values"),
         (["--front.n-weights", "100", "--front.episodes", "5"], "more than front.max_cost"),
-        (["--mo-env-id", "mo-humanoid-v4"], "cannot be evaluated on the vector objectives"),
+        (["--mo-env-id", "mo-humanoid-v4", "--robustness.no-enabled"], "cannot be evaluated on the vector objectives"),
         (["--sac.ent-coef", "often"], "sac.ent_coef must be"),
         (["--sac.ent-coef", "auto_inf"], "sac.ent_coef must be"),  # trained into NaN
         (["--sac.ent-coef", "-1"], "sac.ent_coef must be"),
@@ -599,6 +599,12 @@ def test_report_without_an_arms_timing(smoke_root, tmp_path):
         # Found after the whole training budget before: the robustness evaluation reads bh_dyn_env's info.
         (["--env-id", "Humanoid-v5", "--mo-env-id", "mo-humanoid-v5", "--front.ref-point", "0", "0"], "robustness"),
         (["--env-kwargs", '{"xml_file": "scene.xml"}', "--robustness.conditions", "rough_0.03"], "sets xml_file"),
+        # Checked against --env-id alone before: CAPQL alone trained on mo-humanoid-v4, then its evaluation failed.
+        (["--arms", "capql", "--mo-env-id", "mo-humanoid-v4"], "robustness: 'mo-humanoid-v4' is not an environment of"),
+        (
+            ["--arms", "capql", "--mo-env-id", "mo-humanoid-lipm-v0", "--robustness.conditions", "rough_0.03"],
+            "robustness.conditions: rough_0.03 not available for mo-humanoid-lipm-v0",
+        ),
         (["--budget.chunks", "0"], "budget.chunks must be a positive integer"),
         (["--resume", "/nonexistent/experiment"], "no experiment there"),
         (["--robustness.conditions", "earthquake"], "robustness.conditions: earthquake not available"),
