@@ -257,10 +257,15 @@ class ConditionResult:
     episodes: tuple[EpisodeResult, ...]
 
     def summary(self) -> dict[str, float | None]:
-        """Survival rate, and mean and standard deviation of each measured quantity."""
+        """Survival rate, and mean and standard deviation of each measured quantity.
+
+        The cost of transport averages only the episodes that made 5 cm of progress;
+        ``cost_of_transport_episodes`` says how many of the ``episodes`` those were.
+        """
         out: dict[str, float | None] = {
             "survival_rate": statistics.fmean(e.survived for e in self.episodes),
             "episodes": len(self.episodes),
+            "cost_of_transport_episodes": sum(e.cost_of_transport is not None for e in self.episodes),
         }
         for key in ("distance", "speed", "energy", "cost_of_transport", "com_error", "feet_error", "joint_error"):
             values = [getattr(e, key) for e in self.episodes if getattr(e, key) is not None]
@@ -312,14 +317,15 @@ class RobustnessReport:
 
     def table(self) -> str:
         """A plain-text table, one row per condition."""
-        header = f"{'condition':20s} {'survival':>8s} {'distance m':>11s} {'speed m/s':>10s} {'CoT':>7s} "
+        header = f"{'condition':20s} {'survival':>8s} {'distance m':>11s} {'speed m/s':>10s} {'CoT (episodes)':>15s} "
         header += f"{'CoM err m':>10s} {'joint err rad':>13s}"
         rows = [header, "-" * len(header)]
         for condition in self.conditions:
             s = condition.summary()
             cot = "n/a" if s["cost_of_transport"] is None else f"{s['cost_of_transport']:.2f}"
+            cot += f" ({s['cost_of_transport_episodes']}/{s['episodes']})"  # those with 5 cm of progress
             rows.append(
-                f"{condition.name:20s} {s['survival_rate']:8.0%} {s['distance']:11.2f} {s['speed']:10.3f} {cot:>7s} "
+                f"{condition.name:20s} {s['survival_rate']:8.0%} {s['distance']:11.2f} {s['speed']:10.3f} {cot:>15s} "
                 f"{s['com_error']:10.3f} {s['joint_error']:13.3f}"
             )
         return "\n".join(rows)

@@ -444,6 +444,7 @@ def test_smoke_final_policies_are_evaluated_for_robustness(name, smoke_root):
             final = json.loads((run / "final.json").read_text())["robustness"]
             assert final["nominal_survival"] == nominal["survival_rate"]
             assert final["nominal_speed"] == pytest.approx(nominal["speed"])
+            assert final["nominal_cot_episodes"] == nominal["cost_of_transport_episodes"]  # what nominal_cot averages
             assert final["worst_survival"] == report["conditions"]["push_0.6"]["summary"]["survival_rate"]
             assert (run / "robustness.png").read_bytes().startswith(PNG)
             timing = json.loads((run / "timing.json").read_text())
@@ -452,7 +453,13 @@ def test_smoke_final_policies_are_evaluated_for_robustness(name, smoke_root):
         summary = metrics["arms"][arm]["summary"]["final"]
         assert summary["robustness.nominal_survival"]["n"] == len(SMOKE_SEEDS)
     assert (folder / "robustness.png").read_bytes().startswith(PNG)
-    assert "robustness.perturbed_survival" in (folder / "summary.md").read_text()
+    table = (folder / "summary.md").read_text()
+    assert "robustness.perturbed_survival" in table
+    # The caption says where each column comes from: not all of them average the run's last 10%.
+    caption = table.splitlines()[0]
+    assert "episodes and losses over the last 10% of each run" in caption
+    assert "robustness.* of the final policy" in caption
+    assert ("the front's figures at the last evaluation" in caption) == (name == "exp4_sac_vs_capql")
 
 
 def test_evaluation_command_reproduces_a_runs_robustness_report(smoke_root, tmp_path):

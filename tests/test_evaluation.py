@@ -20,6 +20,7 @@ from bh_dyn_env.evaluation import (
     Baseline,
     Condition,
     ConditionResult,
+    RobustnessReport,
     as_policy,
     default_conditions,
     evaluate,
@@ -563,10 +564,14 @@ def test_condition_summary_is_the_episodes_mean_and_population_std():
     # Survivors and falls, a cost of transport for some episodes only: the rate and the std over those that have one.
     mixed = [dataclasses.replace(e, survived=k % 2 == 0, cost_of_transport=None if k == 3 else 0.5 + k)
              for k, e in enumerate(episodes)]  # fmt: skip
-    summary = ConditionResult("mixed", "survivors and falls", tuple(mixed)).summary()
+    condition = ConditionResult("mixed", "survivors and falls", tuple(mixed))
+    summary = condition.summary()
     assert summary["survival_rate"] == 0.5
     assert summary["cost_of_transport"] == pytest.approx(1.5)
     assert summary["cost_of_transport_std"] == pytest.approx(np.std([0.5, 1.5, 2.5]))  # population: ddof=0
+    # The mean's count is reported beside it: three of the four episodes have a cost of transport.
+    assert summary["cost_of_transport_episodes"] == 3 and summary["episodes"] == 4
+    assert "1.50 (3/4)" in RobustnessReport("bh-dyn-v0", "mixed", 1000, (0, 1, 2, 3), (condition,)).table()
 
 
 def test_evaluate_reports_every_quantity(tmp_path):

@@ -236,14 +236,18 @@ def _in_minutes(seconds: Mapping[str, Any]) -> dict[str, Any]:
 
 def summary_table(experiment: Experiment, metrics: Mapping[str, Any]) -> str:
     """A Markdown table: per arm the final figures, mean ± sample std over seeds."""
-    window = experiment.final_window
+    finals = sorted({k for arm in metrics["arms"].values() for k in arm["summary"]["final"]})
+    # Each column's figure comes from its own part of the run: say which.
+    sources = [f"episodes and losses over the last {experiment.final_window:.0%} of each run"]
+    if experiment.front is not None:
+        sources.append("the front's figures at the last evaluation")
+    for evaluation in sorted({name.split(".")[0] for name in finals}):
+        sources.append(f"{evaluation}.* of the final policy")
     lines = [
         f"{experiment.title} ({experiment.preset} preset, {count(len(experiment.seeds), 'seed')}, "
-        f"{experiment.total_steps:,} steps per run; final figures over the last {window:.0%} of each run, "
-        "mean ± sample std over seeds)",
+        f"{experiment.total_steps:,} steps per run; {'; '.join(sources)}; mean ± sample std over seeds)",
         "",
     ]
-    finals = sorted({k for arm in metrics["arms"].values() for k in arm["summary"]["final"]})
     header = ["arm", "env", "runs done", "steps", "episode length", "episodic reward", "actor loss", "critic loss"]
     if experiment.front is not None:
         header += ["hypervolume", "expected utility"]

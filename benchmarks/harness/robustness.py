@@ -89,6 +89,7 @@ def headline(conditions: Mapping[str, Mapping[str, Any]]) -> dict[str, float]:
         "nominal_survival": value("survival_rate"),
         "nominal_speed": value("speed"),
         "nominal_cot": value("cost_of_transport"),
+        "nominal_cot_episodes": value("cost_of_transport_episodes"),  # those of 5 cm of progress, which it averages
         "nominal_joint_error": value("joint_error"),
         "perturbed_survival": float(np.mean(perturbed)) if perturbed else math.nan,
         "worst_survival": float(np.min(perturbed)) if perturbed else math.nan,
