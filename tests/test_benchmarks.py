@@ -646,6 +646,25 @@ def test_bad_options_are_named(arguments, message, capsys, tmp_path):
     assert not any(tmp_path.iterdir())
 
 
+def test_default_reference_point_holds_for_the_weights_outside_the_objectives():
+    """mo-humanoid-v4's vector reads neither forward_reward_weight nor the biped's weights: changing one keeps the
+    default reference point (Exp. 3 refused it); what enters the vector, or keeps the healthy reward paid after a
+    fall, still needs a front.ref_point."""
+    load_script("exp3_sac_vs_capql_humanoid")
+    from harness.config import FrontConfig
+    from harness.pareto import KNOWN_OBJECTIVES, REWARD_SCALES, resolve_front
+
+    assert REWARD_SCALES.keys() == KNOWN_OBJECTIVES.keys()
+    config = FrontConfig(n_weights=3, eu_weights=3)
+    default = resolve_front(config, "mo-humanoid-v4", 2).ref_point
+    assert resolve_front(config, "mo-humanoid-v4", 2, {"forward_reward_weight": 3.0}).ref_point == default
+    for key, value in (("ctrl_cost_weight", 1.0), ("healthy_reward", 1.0), ("terminate_when_unhealthy", False)):
+        with pytest.raises(ValueError, match=f"front.ref_point is needed: .* env_kwargs sets {key}"):
+            resolve_front(config, "mo-humanoid-v4", 2, {key: value})
+    with pytest.raises(ValueError, match="env_kwargs sets forward_reward_weight"):  # the biped's vector reads it
+        resolve_front(config, "mo-bh-dyn-v0", 3, {"forward_reward_weight": 3.0})
+
+
 def test_online_wandb_without_credentials_is_refused_up_front(capsys, tmp_path, monkeypatch):
     """--wandb-mode online without a W&B key is named before the folder is made (every run failed after it)."""
     module = load_script("exp4_sac_vs_capql")

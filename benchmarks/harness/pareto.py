@@ -39,11 +39,18 @@ KNOWN_OBJECTIVES: dict[str, tuple[tuple[str, float], ...]] = {
 }
 
 
-# Keywords that rescale the objectives: the floors above hold for their default values only.
-REWARD_SCALES = (
+# Keywords that move each environment's objectives: the floors above hold for their default values only.
+BIPED_REWARD_SCALES = (
     "forward_reward_weight", "healthy_reward", "robustness_reward_weight", "com_tracking_weight",
     "feet_tracking_weight", "joint_tracking_weight", "efficiency_reward_weight", "ctrl_cost_weight",
 )  # fmt: skip
+REWARD_SCALES: dict[str, tuple[str, ...]] = {
+    "mo-bh-dyn-v0": BIPED_REWARD_SCALES,
+    "mo-humanoid-lipm-v0": BIPED_REWARD_SCALES,
+    # MO-Gymnasium's vector is x_velocity and 10 x the control cost, each plus the healthy reward (which
+    # only terminate_when_unhealthy keeps paid after a fall): forward_reward_weight does not enter it.
+    "mo-humanoid-v4": ("healthy_reward", "ctrl_cost_weight", "terminate_when_unhealthy"),
+}
 
 
 def resolve_front(
@@ -80,14 +87,14 @@ def resolve_front(
 
 
 def _rescaling(env_id: str, env_kwargs: Mapping[str, Any]) -> list[str]:
-    """The keywords of REWARD_SCALES that ``env_kwargs`` sets to other values than ``env_id``'s defaults."""
+    """The keywords of ``env_id``'s REWARD_SCALES that ``env_kwargs`` sets to other values than its defaults."""
     spec = gym.spec(env_id)
     defaults = {}
     for cls in inspect.getmro(load_env_creator(spec.entry_point)):  # the MO classes take their bases' keywords
         parameters = inspect.signature(cls.__init__).parameters.values() if "__init__" in vars(cls) else ()
         defaults = {p.name: p.default for p in parameters if p.default is not p.empty} | defaults
     defaults |= spec.kwargs
-    return [key for key in REWARD_SCALES if key in env_kwargs and env_kwargs[key] != defaults.get(key)]
+    return [key for key in REWARD_SCALES[env_id] if key in env_kwargs and env_kwargs[key] != defaults.get(key)]
 
 
 def _spaced(dim: int, n: int) -> tuple[tuple[float, ...], ...]:
