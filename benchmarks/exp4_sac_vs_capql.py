@@ -56,9 +56,9 @@ class Args(ExperimentArgs):
     def check(self) -> None:
         super().check()
         self.sac.check()
-        # Each arm's final policy is evaluated on the environment it trained on: CAPQL's is mo_env_id.
-        trained_on = {"sac": self.env_id, "capql": self.mo_env_id}
-        for env_id in dict.fromkeys(trained_on[arm] for arm in self.arms):
+        # Each arm's final policy is evaluated on the environment it trains on: CAPQL's is mo_env_id.
+        arms = sac_and_capql_arms(self)
+        for env_id in dict.fromkeys(arms[name].env_id for name in self.arms):
             self.robustness.check(env_id, self.parsed_env_kwargs())
         self.capql.check()
 
