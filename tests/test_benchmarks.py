@@ -288,6 +288,23 @@ def test_points_below_the_reference_point_are_warned_about_once():
         below._indicators(points, seconds=0.0)  # every point above it: no warning
 
 
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_returns_are_refused_with_their_weights(bad):
+    """A NaN return was dropped by the Pareto filter without a word, and an infinite one made the hypervolume
+    inf and the expected utility NaN: the evaluator names the policy whose returns are not finite."""
+    import mo_gymnasium as mo_gym
+
+    load_script("exp4_sac_vs_capql")
+    from harness.pareto import FrontEvaluator
+    from harness.spec import FrontSpec
+
+    spec = FrontSpec(((1.0, 0.0), (0.0, 1.0)), 1, 10, ((1.0, 0.0), (0.0, 1.0)), (-1.0, -1.0), ("a", "b"))
+    evaluator = FrontEvaluator(spec, lambda: mo_gym.make("mo-mountaincarcontinuous-v0"), seed=0)
+    points = [((1.0, 0.0), np.array([1.0, 1.0])), ((0.0, 1.0), np.array([bad, 5.0]))]
+    with pytest.raises(ValueError, match=r"non-finite vector returns \(weights \[0.0, 1.0\]: \[-?(nan|inf), 5.0\]\)"):
+        evaluator._indicators(points, seconds=0.0)
+
+
 @pytest.mark.parametrize("added", [3, 7])  # a buffer not yet full, and one that wrapped round
 def test_grown_replay_buffers_keep_every_transition_in_order(added):
     """On a resume with more chunks the checkpoint's buffers get the new cap and keep what they held, oldest first."""

@@ -151,6 +151,19 @@ class SingleObjectivePolicy:
         return self._model.predict(obs, deterministic=True)[0]
 
 
+def _check_finite_returns(returns: list[tuple[tuple[float, ...] | None, np.ndarray]], vectors: np.ndarray) -> None:
+    """Refuse NaN or infinite returns: morl-baselines' filter drops a NaN point without a word, and an
+    infinite one makes the hypervolume inf and the expected utility NaN."""
+    bad = np.flatnonzero(~np.isfinite(vectors).all(axis=1))
+    if bad.size:
+        policies = [returns[i][0] for i in bad]
+        named = "; ".join(
+            f"{'the single-objective policy' if w is None else f'weights {list(w)}'}: {vectors[i].tolist()}"
+            for i, w in zip(bad, policies, strict=True)
+        )
+        raise ValueError(f"the evaluation returned non-finite vector returns ({named}); the rewards must be finite")
+
+
 class FrontEvaluator:
     """Evaluates policies on the vector objectives, always from the same start states.
 
@@ -191,6 +204,7 @@ class FrontEvaluator:
         from morl_baselines.common.performance_indicators import cardinality, expected_utility, hypervolume
 
         vectors = np.array([values for _, values in returns], dtype=float)
+        _check_finite_returns(returns, vectors)
         self._warn_if_below_ref_point(vectors)
         # The mask behind morl-baselines' filter_pareto_dominated, which takes a lone point as is.
         on_front = get_non_pareto_dominated_inds(vectors) if len(vectors) > 1 else np.ones(1, dtype=bool)
