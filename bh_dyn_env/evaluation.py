@@ -229,7 +229,8 @@ class EpisodeResult:
         steps: Steps taken.
         distance: CoM displacement along the walking direction (m).
         speed: Mean forward speed, distance over duration (m/s).
-        energy: Mechanical energy spent by the actuators, sum of ``|torque x joint speed| dt`` (J).
+        energy: Mechanical energy spent by the actuators, sum of ``|torque x joint speed| dt`` (J), the power
+            sampled at the end of each control step (the step's ``info["mechanical_energy"]``).
         cost_of_transport: ``energy / (m g distance)``; ``None`` below 5 cm of progress.
         com_error: Mean distance of the CoM from the reference (m).
         feet_error: Mean distance of a sole from its reference (m, RMS over the two feet).

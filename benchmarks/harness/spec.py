@@ -136,7 +136,8 @@ class Experiment:
         wandb_project: W&B project.
         wandb_entity: W&B entity (team or user); ``None``: the default one.
         torch_threads: Torch threads per run (one keeps runs reproducible and parallel).
-        final_window: Share of the budget, at its end, that final figures average over.
+        final_window: Share of each run's steps, at their end, that final figures average over (a run that
+            stopped early averages the last share of the steps it took).
         plot_points: Bins along the step axis of the curves.
         config: The full configuration, as given on the command line (for W&B and metrics).
         final_evaluations: Named evaluations of each trained policy (see ``FinalEvaluation``).
