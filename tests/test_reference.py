@@ -125,6 +125,28 @@ def test_footholds_follow_gait_parameters(plan):
     np.testing.assert_allclose(np.abs(np.diff(holds[:, 0])), gait.step_width, atol=1e-9)
 
 
+@pytest.mark.parametrize("width", [0.40, 0.50])
+def test_a_step_width_other_than_the_home_spacing_moves_the_walks_midline(bh_model, width):
+    """The first step pivots on the right foot where it stands at home, so the walk's midline lies step_width / 2
+    from that foot. It stayed between the home feet, which put the first step off the primitive: at 0.4 m the
+    launch threw the CoM 0.15 m past the midline, its ZMP 0.9 m from it, and the IK failed."""
+    from bh_dyn_env.reference.ik import WholeBodyIK
+
+    com, feet, _ = WholeBodyIK(bh_model, robot.BIPED_SPEC).frame_poses(home_qpos(bh_model, robot.BIPED_SPEC))
+    gait = GaitParameters(step_width=width)
+    plan = plan_gait(gait, DT, com, feet, np.array(robot.FORWARD))
+    left = np.cross([0.0, 0.0, 1.0], robot.FORWARD)
+    lateral = plan.footholds @ left
+    right_home = feet[0] @ left
+    np.testing.assert_allclose(lateral[0], right_home)
+    np.testing.assert_allclose(lateral[2:], right_home + width * (np.arange(len(lateral) - 2) % 2 == 0), atol=1e-9)
+    launch = ~single_support(plan.stance)
+    launch[np.argmax(single_support(plan.stance)) :] = False
+    zmp = (plan.com - plan.com_acc * (plan.com[:, 2:] - feet[0, 2]) / 9.81)[launch] @ left
+    assert (feet[:, :2] @ left[:2]).min() < zmp.min() and zmp.max() < (feet[:, :2] @ left[:2]).max()
+    generate_reference(bh_model, robot.BIPED_SPEC, gait, DT, use_cache=False)  # within the legs' reach
+
+
 def test_footholds_keep_the_com_on_the_walking_primitive(plan):
     """From the second step on, each single support is the primitive's symmetric swing: the CoM leaves
     as far ahead of the stance sole as it came in behind it, at the same forward and the opposite

@@ -54,7 +54,8 @@ class GaitParameters:
 
     Attributes:
         step_length: Forward distance between consecutive footholds (m).
-        step_width: Lateral distance between the left and right footholds (m).
+        step_width: Lateral distance between the left and right footholds (m). The first step pivots on
+            the right foot where it stands at home, so the walk's midline lies half of it to that foot's left.
         single_support: Duration of each single-support phase (s).
         double_support: Duration of each double-support phase (s).
         com_height: Height of the CoM plane above the soles during walking (m); ``None``
@@ -344,7 +345,9 @@ def plan_gait(
     v_bar = x_bar * omega / half_t
     y_bar = gait.step_width / (2 + Td * omega * half_t)
     vy_bar = y_bar * omega * half_t
-    y_mid = 0.0  # local origin is the middle of the home feet
+    # The walk's midline, step_width / 2 from the right foot where it stands: the first step pivots there,
+    # so a width other than the home spacing moves the midline, not that foot.
+    y_mid = feet0[RIGHT, 1] + gait.step_width / 2
 
     # Step 1: the right foot stays where it stands. Laterally the CoM must leave this step
     # exactly on the primitive of the next one; sagittally it must reach v_bar, starting from
