@@ -182,7 +182,7 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
     Args:
         env: A single-objective MuJoCo environment (``env.unwrapped`` has ``model``, ``data``
             and ``dt``).
-        spec: The biped's root body, right and left foot frames (sites or bodies), leg joints
+        spec: The biped's root body, right and left foot frames (sites, sphere geoms or bodies), leg joints
             (both moved by the IK and tracked) and walking direction; or a dict of those
             fields, as a JSON env spec gives it back.
         gait: Gait parameters, or a dict of fields changing the defaults; every duration must

@@ -216,6 +216,12 @@ WEIGHTS = {
 }  # fmt: skip
 
 
+def foot_positions(model: mujoco.MjModel, data: mujoco.MjData, names: tuple[str, str]) -> np.ndarray:
+    """The foot frames' positions: the sole sites of the BH biped, the foot spheres' centres of the humanoid."""
+    sites = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name) for name in names]
+    return np.array([data.site(n).xpos if s >= 0 else data.geom(n).xpos for n, s in zip(names, sites, strict=True)])
+
+
 def whole_body_com(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     mass = model.body_mass[1:, None]
     return (mass * data.xipos[1:]).sum(axis=0) / mass.sum()
@@ -242,7 +248,7 @@ def test_reward_terms_follow_the_card(env_id, efficiency_form):
         _, _, terminated, _, info = env.step(action)
         com = whole_body_com(model, data)
         dx, dy, _ = displacement = com - com_before
-        feet = np.array([data.site(name).xpos for name in base.biped_spec.feet])
+        feet = foot_positions(model, data, base.biped_spec.feet)
         power = np.sum(np.abs(data.qfrc_actuator * data.qvel))
         squared_errors = (
             np.sum((com - base.reference.com[k]) ** 2),
@@ -437,7 +443,7 @@ def test_home_posture_follows_the_card(env_id):
     feet = base.reference.feet
     moved = np.linalg.norm(feet - feet[0], axis=2) > 1e-3  # per sample and foot
     first = moved.any(axis=1).argmax()
-    assert [name for name, move in zip(base.biped_spec.feet, moved[first], strict=True) if move] == ["left_sole"]
+    assert moved[first].tolist() == [False, True]  # the left foot (right, left) steps off
     env.close()
 
 

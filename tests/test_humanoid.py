@@ -24,17 +24,16 @@ def reference(model):
     return generate_reference(model, humanoid_model.BIPED_SPEC, humanoid_model.GAIT, DT, use_cache=False)
 
 
-def test_model_is_gymnasiums_with_soles_and_home(model):
-    """The model is Humanoid-v5's, plus two sole sites and a home keyframe that stands on the floor."""
+def test_model_is_gymnasiums_with_a_home(model):
+    """The model is Humanoid-v5's, plus a home keyframe that stands on the floor."""
     gym_model = gym.make("Humanoid-v5").unwrapped.model
     for field in ("body_mass", "body_pos", "jnt_range", "actuator_gear", "actuator_ctrlrange", "geom_size"):
         np.testing.assert_array_equal(getattr(model, field), getattr(gym_model, field), err_msg=field)
-    assert model.opt.timestep == gym_model.opt.timestep and (model.nsite, gym_model.nsite) == (2, 0)
+    assert model.opt.timestep == gym_model.opt.timestep
+    assert (model.nsite, model.nkey) == (gym_model.nsite, gym_model.nkey + 1)
     d = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, d, model.key(humanoid_model.HOME_KEYFRAME).id)
     mujoco.mj_forward(model, d)
-    for name in humanoid_model.FEET_SITES:
-        assert d.site(name).xpos[2] == pytest.approx(0.0, abs=1e-12)
     floor = model.geom("floor").id
     touching = {model.geom(c.geom2 if c.geom1 == floor else c.geom1).name for c in d.contact[: d.ncon]}
     assert touching == {"right_foot", "left_foot"}
@@ -42,8 +41,8 @@ def test_model_is_gymnasiums_with_soles_and_home(model):
     for name in humanoid_model.LEG_JOINTS:  # within the joint ranges, unlike Gymnasium's qpos0
         low, high = model.joint(name).range
         assert low <= d.joint(name).qpos[0] <= high, name
-    com, soles = d.subtree_com[1], d.site_xpos
-    assert abs(com[0] - soles[:, 0].mean()) < 0.01  # CoM above the soles
+    com, feet = d.subtree_com[1], np.array([d.geom(name).xpos for name in humanoid_model.FOOT_SPHERES])
+    assert abs(com[0] - feet[:, 0].mean()) < 0.01  # CoM above the feet
 
 
 def test_dynamics_and_observation_are_humanoid_v5s():
@@ -79,16 +78,43 @@ def test_joint_targets_within_limits(model, reference):
 
 
 def test_reference_walks_the_gait(model, reference):
-    """From home, the reference walks forward along +x at step_length per step, soles on the floor in stance."""
+    """From home, the reference walks forward along +x at step_length per step, the foot spheres' centres a
+    radius above the floor in stance."""
     np.testing.assert_allclose(reference.qpos[0], model.key(humanoid_model.HOME_KEYFRAME).qpos, atol=1e-9)
     gait = humanoid_model.GAIT
     np.testing.assert_allclose(reference.stride, [2 * gait.step_length, 0.0, 0.0])
     stance = reference.stance
-    np.testing.assert_allclose(reference.feet[stance][:, 2], 0.0, atol=1e-12)
-    swing = reference.feet[~stance][:, 2]
+    radius = model.geom(humanoid_model.FOOT_SPHERES[0]).size[0]
+    np.testing.assert_allclose(reference.feet[stance][:, 2], radius, atol=1e-12)
+    swing = reference.feet[~stance][:, 2] - radius
     assert swing.max() == pytest.approx(gait.swing_height, rel=0.05)
     walking = reference.com[reference.periodic_start :, 2]
     np.testing.assert_allclose(walking, gait.com_height, atol=1e-12)
+
+
+@pytest.mark.parametrize("on_gymnasiums_model", [False, True])
+def test_stance_feet_touch_the_floor_without_sinking_in(model, on_gymnasiums_model):
+    """Replayed kinematically, each stance foot's sphere touches the floor, however far the 4-joint leg tilts it.
+    The reference targeted a point fixed on the sphere's bottom at home, which sank up to 9 mm into the floor as
+    the foot tilted (20 mm with the foot bodies on Gymnasium's own model)."""
+    if on_gymnasiums_model:
+        model, spec = gym.make("Humanoid-v5").unwrapped.model, humanoid_model.GYMNASIUM_SPEC
+        home = humanoid_model.home_posture(model)
+    else:
+        spec, home = humanoid_model.BIPED_SPEC, None
+    reference = generate_reference(model, spec, humanoid_model.GAIT, DT, use_cache=False, home=home)
+    d = mujoco.MjData(model)
+    spheres = [model.geom(name) for name in humanoid_model.FOOT_SPHERES]
+    bottoms = np.empty((len(reference), 2))
+    tilts = np.empty((len(reference), 2))
+    for k, qpos in enumerate(reference.qpos):
+        d.qpos[:] = qpos
+        mujoco.mj_kinematics(model, d)
+        bottoms[k] = [d.geom_xpos[g.id, 2] - g.size[0] for g in spheres]
+        tilts[k] = [d.geom_xmat[g.id, 8] for g in spheres]  # cosine of the foot's tilt from upright
+    np.testing.assert_allclose(bottoms[reference.stance], 0.0, atol=1e-9)
+    assert (bottoms >= -1e-9).all()
+    assert np.degrees(np.arccos(tilts[reference.stance].min())) > 10  # the feet do tilt: the test bites
 
 
 def test_reference_repeats_without_jumps(reference):

@@ -377,6 +377,27 @@ def test_ik_and_generation_name_a_model_spec_or_home_they_cannot_use(bh_model):
     ik.frame_poses(home)
 
 
+def test_foot_frames_are_sites_sphere_geoms_or_bodies(bh_model):
+    """A foot frame is looked up as a site, a sphere geom (its centre, standing its radius high) or a body; a geom of
+    another shape has no point that stays on the floor as the foot tilts, and is refused by name."""
+    from bh_dyn_env.reference.ik import FootFrame
+
+    assert (FootFrame(bh_model, "right_sole").kind, FootFrame(bh_model, "right_sole").height) == (
+        mujoco.mjtObj.mjOBJ_SITE,
+        0.0,
+    )
+    assert FootFrame(bh_model, "right_foot").kind == mujoco.mjtObj.mjOBJ_BODY  # a box geom and a body of that name
+    with pytest.raises(ValueError, match="foot frame 'pelvis' is a geom that is not a sphere"):
+        FootFrame(bh_model, "pelvis")  # a box geom alone
+    spec = mujoco.MjSpec.from_file(str(robot.SCENE_XML))
+    spec.body("right_foot").add_geom(name="ball", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.03, 0, 0])
+    model = spec.compile()
+    ball = FootFrame(model, "ball")
+    assert (ball.kind, ball.height) == (mujoco.mjtObj.mjOBJ_GEOM, 0.03)
+    with pytest.raises(ValueError, match="foot frame 'nowhere' is neither a site, a sphere geom nor a body"):
+        FootFrame(bh_model, "nowhere")
+
+
 def test_ik_target_quaternions_of_any_norm(bh_model):
     """Target orientations are quaternions up to their norm, as in MuJoCo: a scaled one solves to the same
     posture, and the caller's array is left as it was."""
@@ -482,6 +503,36 @@ def test_a_damaged_cache_file_warns_and_the_reference_is_solved(bh_model, refere
     with pytest.warns(UserWarning, match=f"{damaged.name} is not a trajectory.*--rebuild-cache"):
         solved = generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(), DT)
     np.testing.assert_allclose(solved.qpos, reference.qpos, atol=1e-9)
+
+
+def test_a_cache_file_of_another_key_warns_and_the_reference_is_solved(bh_model, reference, tmp_path, monkeypatch):
+    """A file whose name is not the key it holds (renamed, or copied in by hand) was used as the reference of its
+    name: it is named in a warning, and the IK solves the reference."""
+    from bh_dyn_env.reference import trajectory
+
+    other = generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(step_length=0.3), DT, use_cache=False)
+    misnamed = tmp_path / f"{reference.key}.npz"
+    other.save(tmp_path / "other.npz")
+    (tmp_path / "other.npz").rename(misnamed)
+    monkeypatch.setattr(trajectory, "_shipped", lambda: {reference.key: misnamed})
+    monkeypatch.setattr(trajectory, "_memory", {})
+    with pytest.warns(UserWarning, match=f"holds the reference of key {other.key}, not of its name.*--rebuild-cache"):
+        solved = generate_reference(bh_model, robot.BIPED_SPEC, GaitParameters(), DT)
+    np.testing.assert_allclose(solved.qpos, reference.qpos, atol=1e-9)
+
+
+def test_the_cache_key_tells_which_element_bears_a_name(bh_model):
+    """Two models that differ only in which site is named right_sole had one key, so the second got the first's
+    reference, its feet swapped, from the cache (solved afresh it is refused: the right foot is on the left)."""
+    spec = mujoco.MjSpec.from_file(str(robot.SCENE_XML))
+    right, left = spec.site("right_sole"), spec.site("left_sole")
+    right.name, left.name = "swap", "right_sole"
+    right.name = "left_sole"
+    swapped = spec.compile()
+    keys = {_key(model, robot.BIPED_SPEC, GaitParameters(), DT) for model in (swapped, bh_model)}
+    assert len(keys) == 2
+    with pytest.raises(ValueError, match="the left foot must be on the robot's left"):
+        generate_reference(swapped, robot.BIPED_SPEC, GaitParameters(), DT)
 
 
 def test_phase_durations_must_fit_the_sampling_period(bh_model):

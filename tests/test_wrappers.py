@@ -294,7 +294,7 @@ def test_tracking_on_gymnasium_humanoid(humanoid_v5):
     reference = env.reference
     np.testing.assert_array_equal(info["reference_com"], reference.com[0])
     model, data = env.unwrapped.model, env.unwrapped.data
-    feet = [model.body(name).id for name in humanoid_model.FOOT_BODIES]
+    feet = [model.geom(name).id for name in humanoid_model.FOOT_SPHERES]
     legs = [model.joint(name).qposadr[0] for name in humanoid_model.LEG_JOINTS]
     rng = np.random.default_rng(0)
     steps = len(reference) + 30  # past the generated samples: the reference extends
@@ -302,7 +302,7 @@ def test_tracking_on_gymnasium_humanoid(humanoid_v5):
         _, reward, _, _, info = env.step(rng.uniform(-0.4, 0.4, 17).astype(np.float32))
         errors = [
             np.sum((data.subtree_com[1] - info["reference_com"]) ** 2),
-            np.sum((data.xpos[feet] - info["reference_feet"]) ** 2),
+            np.sum((data.geom_xpos[feet] - info["reference_feet"]) ** 2),
             np.sum((data.qpos[legs] - info["reference_joints"]) ** 2),
         ]
         np.testing.assert_allclose(info["tracking_error"], errors, rtol=1e-12)
@@ -314,16 +314,16 @@ def test_tracking_on_gymnasium_humanoid(humanoid_v5):
 
 
 def test_gymnasium_humanoid_reference_is_reachable(humanoid_v5):
-    """Replayed on Humanoid-v5's model, the foot bodies and CoM are on their targets, joints in range."""
+    """Replayed on Humanoid-v5's model, the foot spheres' centres and the CoM are on their targets, joints in range."""
     env = humanoid_v5
     model, reference = env.unwrapped.model, env.reference
     d = mujoco.MjData(model)
-    feet = [model.body(name).id for name in humanoid_model.FOOT_BODIES]
+    feet = [model.geom(name).id for name in humanoid_model.FOOT_SPHERES]
     for k in range(len(reference)):
         d.qpos[:] = reference.qpos[k]
         mujoco.mj_kinematics(model, d)
         mujoco.mj_comPos(model, d)
-        assert np.abs(d.xpos[feet] - reference.feet[k]).max() < 1e-5
+        assert np.abs(d.geom_xpos[feet] - reference.feet[k]).max() < 1e-5
         assert np.abs(d.subtree_com[1] - reference.com[k]).max() < 1e-5
     for name in humanoid_model.LEG_JOINTS:
         joint = model.joint(name)

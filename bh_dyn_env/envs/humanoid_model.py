@@ -1,14 +1,16 @@
-"""Gymnasium's humanoid as a LIPM biped: names, sole sites, home posture and gait.
+"""Gymnasium's humanoid as a LIPM biped: names, home posture and gait.
 
-Gymnasium's ``humanoid.xml`` has no sites on its spherical feet and no standing keyframe (it
-starts 0.1 m above the floor with straight legs, which the knee limits exclude).
-:func:`build_model` loads that XML unchanged from Gymnasium's assets and adds, through
-``mujoco.MjSpec``, a site at the bottom of each foot sphere and a ``home`` keyframe standing
-on the floor. Code looks ids up by these names, never by index.
+Gymnasium's ``humanoid.xml`` has no standing keyframe (it starts 0.1 m above the floor with
+straight legs, which the knee limits exclude). :func:`build_model` loads that XML unchanged
+from Gymnasium's assets and adds, through ``mujoco.MjSpec``, a ``home`` keyframe standing on
+the floor. The reference's foot frames are the foot spheres' centres, which stay a radius
+above the floor in stance however the 4-joint legs tilt the feet. Code looks ids up by these
+names, never by index.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import gymnasium
@@ -24,7 +26,7 @@ XML_FILE = "humanoid.xml"
 
 ROOT_BODY = "torso"
 FOOT_BODIES = ("right_foot", "left_foot")
-FEET_SITES = ("right_sole", "left_sole")
+FOOT_SPHERES = ("right_foot", "left_foot")  # the sphere geoms, named as their bodies in humanoid.xml
 HOME_KEYFRAME = "home"
 FORWARD = (1.0, 0.0, 0.0)  # the humanoid faces +x
 LEG_JOINTS = tuple(f"{side}_{joint}" for side in ("right", "left") for joint in ("hip_x", "hip_z", "hip_y", "knee"))
@@ -34,15 +36,14 @@ LEG_JOINTS = tuple(f"{side}_{joint}" for side in ("right", "left") for joint in 
 HOME_JOINTS = {"right_hip_y": -0.2, "right_knee": -0.3, "left_hip_y": -0.2, "left_knee": -0.3}
 
 BIPED_SPEC = BipedSpec(
-    root_body=ROOT_BODY, feet=FEET_SITES, leg_joints=LEG_JOINTS, forward=FORWARD, keyframe=HOME_KEYFRAME
+    root_body=ROOT_BODY, feet=FOOT_SPHERES, leg_joints=LEG_JOINTS, forward=FORWARD, keyframe=HOME_KEYFRAME
 )
-# The same names on Gymnasium's own model, which has neither sole sites nor a home keyframe:
-# the foot bodies stand in for the soles, and home_posture() gives the home.
-GYMNASIUM_SPEC = BipedSpec(root_body=ROOT_BODY, feet=FOOT_BODIES, leg_joints=LEG_JOINTS, forward=FORWARD, keyframe=None)
+# The same on Gymnasium's own model, which has no home keyframe: home_posture() gives the home.
+GYMNASIUM_SPEC = dataclasses.replace(BIPED_SPEC, keyframe=None)
 # The gait the 4-DOF legs reach within their joint limits, sampled at the env's dt = 0.015 s
 # (every duration a whole number of samples): 0.6 s steps of 0.3 m, 0.5 m/s. The CoM walks
 # 5 cm below its home height. The hips' 5 deg adduction limit bounds the lateral sway: this
-# gait keeps 1.8 deg from it, longer supports or other step widths soon leave the legs' reach.
+# gait keeps 1.3 deg from it, longer supports or other step widths soon leave the legs' reach.
 GAIT = GaitParameters(
     step_length=0.3,
     step_width=0.18,
@@ -55,9 +56,7 @@ GAIT = GaitParameters(
 
 
 def build_model(xml_file: str | Path = XML_FILE) -> mujoco.MjModel:
-    """Gymnasium's humanoid model with sole sites and a standing ``home`` keyframe.
-
-    Each sole site lies where its foot sphere touches the floor in the home posture.
+    """Gymnasium's humanoid model with a standing ``home`` keyframe.
 
     Raises:
         ValueError: If the file is not a MuJoCo model with the humanoid's feet and leg joints.
@@ -68,16 +67,7 @@ def build_model(xml_file: str | Path = XML_FILE) -> mujoco.MjModel:
         model = spec.compile()
     except ValueError as error:
         raise ValueError(f"xml_file {str(path)!r} is not a valid MuJoCo model: {error}") from error
-    home = home_posture(model)
-    data = mujoco.MjData(model)
-    data.qpos[:] = home
-    mujoco.mj_kinematics(model, data)
-    for body_name, site_name in zip(FOOT_BODIES, FEET_SITES, strict=True):
-        body = name_id(model, mujoco.mjtObj.mjOBJ_BODY, body_name)
-        sphere = _foot_sphere(model, body)
-        up = data.xmat[body].reshape(3, 3)[2]  # the world's z axis in the foot's frame
-        spec.body(body_name).add_site(name=site_name, pos=model.geom_pos[sphere] - model.geom_size[sphere, 0] * up)
-    spec.add_key(name=HOME_KEYFRAME, qpos=home)
+    spec.add_key(name=HOME_KEYFRAME, qpos=home_posture(model))
     return spec.compile()
 
 

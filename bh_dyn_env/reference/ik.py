@@ -39,7 +39,8 @@ class BipedSpec:
 
     Attributes:
         root_body: The body with the free joint; the CoM is that of its subtree.
-        feet: Names of the right and left foot frames: sites (preferred, on the soles) or bodies.
+        feet: Names of the right and left foot frames, looked up as sites (preferred, on the soles), sphere
+            geoms (spherical feet: the centre, kept its radius above the floor in stance) or bodies.
         leg_joints: Hinge joints the IK moves; all other joints keep their home values.
         forward: Walking direction, a horizontal world vector.
         keyframe: Name of the keyframe with the home posture; ``None`` uses ``qpos0``.
@@ -133,26 +134,44 @@ class IKError(ValueError):
 
 
 class FootFrame:
-    """A foot frame: a site, or else a body, of that name; with its pose and Jacobian."""
+    """A foot frame: the site of that name, else its sphere geom (a spherical foot), else its body; with its
+    pose, its Jacobian and ``height``, how high it stands above level ground its foot touches.
+
+    A sphere's centre stands its radius high whatever the foot's tilt, where a point fixed on the
+    sphere's surface sinks into the floor as the foot tilts; a site or body is taken to be on the sole
+    (height 0).
+    """
 
     def __init__(self, model: mujoco.MjModel, name: str):
         site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
+        geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
         body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+        sphere = geom >= 0 and model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_SPHERE
+        self.height = 0.0
         if site >= 0:
-            self.id, self.is_site = site, True
+            self.kind, self.id = mujoco.mjtObj.mjOBJ_SITE, site
+        elif sphere:
+            self.kind, self.id = mujoco.mjtObj.mjOBJ_GEOM, geom
+            self.height = float(model.geom_size[geom, 0])
         elif body >= 0:
-            self.id, self.is_site = body, False
+            self.kind, self.id = mujoco.mjtObj.mjOBJ_BODY, body
+        elif geom >= 0:
+            raise ValueError(f"foot frame {name!r} is a geom that is not a sphere; name a site on its sole instead")
         else:
-            raise ValueError(f"foot frame {name!r} is neither a site nor a body of the model")
+            raise ValueError(f"foot frame {name!r} is neither a site, a sphere geom nor a body of the model")
 
     def pose(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        if self.is_site:
+        if self.kind == mujoco.mjtObj.mjOBJ_SITE:
             return data.site_xpos[self.id], data.site_xmat[self.id]
+        if self.kind == mujoco.mjtObj.mjOBJ_GEOM:
+            return data.geom_xpos[self.id], data.geom_xmat[self.id]
         return data.xpos[self.id], data.xmat[self.id]
 
     def jacobian(self, model, data, jacp, jacr) -> None:
-        if self.is_site:
+        if self.kind == mujoco.mjtObj.mjOBJ_SITE:
             mujoco.mj_jacSite(model, data, jacp, jacr, self.id)
+        elif self.kind == mujoco.mjtObj.mjOBJ_GEOM:
+            mujoco.mj_jacGeom(model, data, jacp, jacr, self.id)
         else:
             mujoco.mj_jacBody(model, data, jacp, jacr, self.id)
 

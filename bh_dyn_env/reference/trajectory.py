@@ -23,13 +23,13 @@ import mujoco
 import numpy as np
 
 from bh_dyn_env._checks import finite_array, is_finite_number, is_flag, is_integer
-from bh_dyn_env.reference.ik import BipedSpec, IKError, WholeBodyIK, check_model_and_spec
+from bh_dyn_env.reference.ik import BipedSpec, FootFrame, IKError, WholeBodyIK, check_model_and_spec
 from bh_dyn_env.reference.lipm import GaitParameters, as_gait, plan_gait
 
 __all__ = ["ReferenceTrajectory", "generate_reference", "home_qpos", "model_fingerprint"]
 
 # Bump when the generated numbers change for the same model and parameters.
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 CACHE_DIR = Path(__file__).parent / "cache"
 REBUILD_COMMAND = "python -m bh_dyn_env.reference --rebuild-cache"
 # Soles within this distance (m) of their targets, and the CoM likewise.
@@ -218,11 +218,26 @@ def model_fingerprint(model: mujoco.MjModel) -> str:
     return digest.hexdigest()
 
 
+def _named_elements(model: mujoco.MjModel, spec: BipedSpec) -> list:
+    """The elements the spec's names pick out in ``model``, and where a foot geom sits on its body: models
+    that differ only in which element bears a name (swapped sole sites) must not share a reference."""
+    root = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, spec.root_body)
+    joints = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) for name in spec.leg_joints]
+    feet = []
+    for frame in (FootFrame(model, name) for name in spec.feet):
+        placement = []
+        if frame.kind == mujoco.mjtObj.mjOBJ_GEOM:  # a site's placement is in the fingerprint
+            placement = [int(model.geom_bodyid[frame.id]), *model.geom_pos[frame.id], *model.geom_quat[frame.id]]
+        feet.append([int(frame.kind), frame.id, frame.height, *map(float, placement)])
+    return [root, joints, feet]
+
+
 def _key(
     model: mujoco.MjModel, spec: BipedSpec, gait: GaitParameters, dt: float, home: np.ndarray | None = None
 ) -> str:
     home = home_qpos(model, spec) if home is None else home
     fields = [FORMAT_VERSION, model_fingerprint(model), dataclasses.asdict(spec), dataclasses.asdict(gait), dt]
+    fields.append(_named_elements(model, spec))
     payload = json.dumps([*fields, home.tolist()], sort_keys=True)
     return hashlib.sha256(payload.encode()).hexdigest()[:32]
 
@@ -285,10 +300,13 @@ def _cached(key: str) -> ReferenceTrajectory | None:
     if path is None:
         return None
     try:
-        return _remember(ReferenceTrajectory.load(path))
+        reference = ReferenceTrajectory.load(path)
+        if reference.key != key:  # a file renamed, or copied in by hand
+            raise ValueError(f"{path} holds the reference of key {reference.key}, not of its name")
     except ValueError as error:  # a damaged file: the reference is solved instead, as without a cache
         warnings.warn(f"{error}; solving the reference instead. Rebuild the cache with {REBUILD_COMMAND}", stacklevel=2)
         return None
+    return _remember(reference)
 
 
 @lru_cache(maxsize=1)
@@ -301,14 +319,18 @@ def _solve(model, spec: BipedSpec, gait: GaitParameters, dt: float, key: str, ho
     ik = WholeBodyIK(model, spec)
     q = ik.checked_posture(home, "home")
     home_com, home_feet, home_quat = ik.frame_poses(q)
-    plan = plan_gait(gait, dt, home_com, home_feet, np.asarray(spec.forward, dtype=float))
+    # The gait is planned on the ground below the foot frames, and the frames stand their height above it.
+    lift = np.array([[0.0, 0.0, frame.height] for frame in ik.feet])
+    home_soles = home_feet - lift
+    plan = plan_gait(gait, dt, home_com, home_soles, np.asarray(spec.forward, dtype=float))
+    feet = plan.feet + lift
     n = len(plan.com)
     qpos = np.empty((n, model.nq))
     for k in range(n):
-        q, residual = ik.solve(q, plan.com[k], plan.feet[k], home_quat)
+        q, residual = ik.solve(q, plan.com[k], feet[k], home_quat)
         if residual > IK_TOLERANCE:
             # Before the first step the feet stand where home puts them: the home may be to blame too.
-            standing = np.array_equal(plan.feet[k], home_feet)
+            standing = np.array_equal(plan.feet[k], home_soles)
             home = "; or check the home posture: the feet still stand where it puts them" if standing else ""
             raise IKError(
                 f"the IK cannot reach the planned CoM and feet at t={k * dt:.3f} s "
@@ -319,7 +341,7 @@ def _solve(model, spec: BipedSpec, gait: GaitParameters, dt: float, key: str, ho
     return ReferenceTrajectory(
         dt=dt,
         com=plan.com,
-        feet=plan.feet,
+        feet=feet,
         qpos=qpos,
         stance=plan.stance,
         periodic_start=plan.periodic_start,
