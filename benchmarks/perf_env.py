@@ -19,6 +19,7 @@ python benchmarks/perf_env.py --sections env`` measures an older version with th
 
 from __future__ import annotations
 
+import compileall
 import json
 import os
 import platform
@@ -218,8 +219,10 @@ def run_fresh(code: str) -> dict:
     """Run ``code`` in a fresh interpreter, as a script that renders nothing; it prints one JSON object.
 
     ``MUJOCO_GL`` is left out: with it, ``import mujoco`` loads OpenGL and EGL (about 8 MB and 60 modules).
+    So is ``PYTHONDONTWRITEBYTECODE``, with which every interpreter would read the package from
+    its sources, where an installed one reads the bytecode ``pip install`` wrote (see `cold_starts`).
     """
-    env = {key: value for key, value in os.environ.items() if key != "MUJOCO_GL"}
+    env = {key: value for key, value in os.environ.items() if key not in ("MUJOCO_GL", "PYTHONDONTWRITEBYTECODE")}
     out = subprocess.run(
         [sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, check=True, env=env
     )
@@ -268,6 +271,9 @@ MEMORY_CODE = """
 
 
 def cold_starts(args: Args) -> dict:
+    # Bytecode for the package, as pip writes it at install; an editable install writes it at the
+    # first import, unless PYTHONDONTWRITEBYTECODE is set (about 30 ms more on each `make` then).
+    compileall.compile_dir(Path(bh_dyn_env.__file__).parent, quiet=1)
     reference = [run_fresh(REFERENCE_CODE) for _ in range(args.subprocess_repeats)]
     make = [run_fresh(MAKE_CODE) for _ in range(args.subprocess_repeats)]
     memory = [run_fresh(MEMORY_CODE.replace("STEPS", str(args.steps))) for _ in range(args.subprocess_repeats)]
