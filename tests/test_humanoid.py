@@ -45,6 +45,16 @@ def test_model_is_gymnasiums_with_a_home(model):
     assert abs(com[0] - feet[:, 0].mean()) < 0.01  # CoM above the feet
 
 
+def test_a_model_whose_foot_spheres_are_named_otherwise_is_refused(tmp_path):
+    """The reference's foot frames are the spheres named right_foot and left_foot: with other names they fell back
+    to the foot bodies without a word, whose planned origins sink 2.5 cm into the floor."""
+    xml = (humanoid_model.ASSETS_DIR / humanoid_model.XML_FILE).read_text()
+    renamed = tmp_path / "humanoid.xml"
+    renamed.write_text(xml.replace('<geom name="right_foot"', '<geom name="rfoot"'))
+    with pytest.raises(ValueError, match="the sphere of foot body 'right_foot' must be named 'right_foot', is 'rfoot'"):
+        humanoid_model.build_model(renamed)
+
+
 def test_dynamics_and_observation_are_humanoid_v5s():
     """From the same state and actions, humanoid-lipm-v0 and Humanoid-v5 move and observe alike."""
     ours, theirs = gym.make("humanoid-lipm-v0"), gym.make("Humanoid-v5")
@@ -60,9 +70,9 @@ def test_dynamics_and_observation_are_humanoid_v5s():
 
 
 def test_ik_replay_matches_targets(model, reference):
-    """Replayed kinematically, the soles and the CoM lie within 1e-5 m of their targets."""
-    worst_sole, worst_com = replay_errors(model, humanoid_model.BIPED_SPEC, reference)
-    assert worst_sole < 1e-5 and worst_com < 1e-5
+    """Replayed kinematically, the foot spheres' centres and the CoM lie within 1e-5 m of their targets."""
+    worst_foot, worst_com = replay_errors(model, humanoid_model.BIPED_SPEC, reference)
+    assert worst_foot < 1e-5 and worst_com < 1e-5
 
 
 def test_joint_targets_within_limits(model, reference):
@@ -98,7 +108,8 @@ def test_stance_feet_touch_the_floor_without_sinking_in(model, on_gymnasiums_mod
     The reference targeted a point fixed on the sphere's bottom at home, which sank up to 9 mm into the floor as
     the foot tilted (20 mm with the foot bodies on Gymnasium's own model)."""
     if on_gymnasiums_model:
-        model, spec = gym.make("Humanoid-v5").unwrapped.model, humanoid_model.GYMNASIUM_SPEC
+        with gym.make("Humanoid-v5") as env:
+            model, spec = env.unwrapped.model, humanoid_model.GYMNASIUM_SPEC
         home = humanoid_model.home_posture(model)
     else:
         spec, home = humanoid_model.BIPED_SPEC, None

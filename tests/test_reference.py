@@ -378,8 +378,9 @@ def test_ik_and_generation_name_a_model_spec_or_home_they_cannot_use(bh_model):
 
 
 def test_foot_frames_are_sites_sphere_geoms_or_bodies(bh_model):
-    """A foot frame is looked up as a site, a sphere geom (its centre, standing its radius high) or a body; a geom of
-    another shape has no point that stays on the floor as the foot tilts, and is refused by name."""
+    """A foot frame is looked up as a site, a colliding sphere geom (its centre, standing its radius high) or a body;
+    a geom of another shape has no point that stays on the floor as the foot tilts, and is refused by name, and a
+    sphere that touches nothing (a visual ball) leaves the frame to its body."""
     from bh_dyn_env.reference.ik import FootFrame
 
     assert (FootFrame(bh_model, "right_sole").kind, FootFrame(bh_model, "right_sole").height) == (
@@ -387,14 +388,18 @@ def test_foot_frames_are_sites_sphere_geoms_or_bodies(bh_model):
         0.0,
     )
     assert FootFrame(bh_model, "right_foot").kind == mujoco.mjtObj.mjOBJ_BODY  # a box geom and a body of that name
-    with pytest.raises(ValueError, match="foot frame 'pelvis' is a geom that is not a sphere"):
+    with pytest.raises(ValueError, match="foot frame 'pelvis' is a geom that is not a colliding sphere"):
         FootFrame(bh_model, "pelvis")  # a box geom alone
     spec = mujoco.MjSpec.from_file(str(robot.SCENE_XML))
     spec.body("right_foot").add_geom(name="ball", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.03, 0, 0])
+    spec.geom("left_foot").name = "left_sole_box"
+    ankle = {"type": mujoco.mjtGeom.mjGEOM_SPHERE, "size": [0.02, 0, 0], "contype": 0, "conaffinity": 0}
+    spec.body("left_foot").add_geom(name="left_foot", **ankle)
     model = spec.compile()
     ball = FootFrame(model, "ball")
     assert (ball.kind, ball.height) == (mujoco.mjtObj.mjOBJ_GEOM, 0.03)
-    with pytest.raises(ValueError, match="foot frame 'nowhere' is neither a site, a sphere geom nor a body"):
+    assert FootFrame(model, "left_foot").kind == mujoco.mjtObj.mjOBJ_BODY  # a visual ball of that name is no foot
+    with pytest.raises(ValueError, match="foot frame 'nowhere' is neither a site, a colliding sphere geom nor a body"):
         FootFrame(bh_model, "nowhere")
 
 

@@ -59,7 +59,8 @@ def build_model(xml_file: str | Path = XML_FILE) -> mujoco.MjModel:
     """Gymnasium's humanoid model with a standing ``home`` keyframe.
 
     Raises:
-        ValueError: If the file is not a MuJoCo model with the humanoid's feet and leg joints.
+        ValueError: If the file is not a MuJoCo model with the humanoid's feet and leg joints, or a foot's
+            sphere is not named as ``FOOT_SPHERES`` names it (the reference would track the foot body instead).
     """
     path = resolve_xml(xml_file, ASSETS_DIR)  # a bare name is one of Gymnasium's assets, as for Humanoid-v5
     try:
@@ -67,7 +68,12 @@ def build_model(xml_file: str | Path = XML_FILE) -> mujoco.MjModel:
         model = spec.compile()
     except ValueError as error:
         raise ValueError(f"xml_file {str(path)!r} is not a valid MuJoCo model: {error}") from error
-    spec.add_key(name=HOME_KEYFRAME, qpos=home_posture(model))
+    home = home_posture(model)
+    for body_name, sphere_name in zip(FOOT_BODIES, FOOT_SPHERES, strict=True):
+        sphere = model.geom(_foot_sphere(model, name_id(model, mujoco.mjtObj.mjOBJ_BODY, body_name))).name
+        if sphere != sphere_name:
+            raise ValueError(f"the sphere of foot body {body_name!r} must be named {sphere_name!r}, is {sphere!r}")
+    spec.add_key(name=HOME_KEYFRAME, qpos=home)
     return spec.compile()
 
 

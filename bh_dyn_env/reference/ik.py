@@ -39,8 +39,9 @@ class BipedSpec:
 
     Attributes:
         root_body: The body with the free joint; the CoM is that of its subtree.
-        feet: Names of the right and left foot frames, looked up as sites (preferred, on the soles), sphere
-            geoms (spherical feet: the centre, kept its radius above the floor in stance) or bodies.
+        feet: Names of the right and left foot frames, looked up as sites (preferred, on the soles), colliding
+            sphere geoms (spherical feet: the centre, kept its radius above the floor in stance), then
+            bodies: a sphere geom and a body of one name give the sphere.
         leg_joints: Hinge joints the IK moves; all other joints keep their home values.
         forward: Walking direction, a horizontal world vector.
         keyframe: Name of the keyframe with the home posture; ``None`` uses ``qpos0``.
@@ -134,8 +135,8 @@ class IKError(ValueError):
 
 
 class FootFrame:
-    """A foot frame: the site of that name, else its sphere geom (a spherical foot), else its body; with its
-    pose, its Jacobian and ``height``, how high it stands above level ground its foot touches.
+    """A foot frame: the site of that name, else its colliding sphere geom (a spherical foot), else its body; with
+    its pose, its Jacobian and ``height``, how high it stands above level ground its foot touches.
 
     A sphere's centre stands its radius high whatever the foot's tilt, where a point fixed on the
     sphere's surface sinks into the floor as the foot tilts; a site or body is taken to be on the sole
@@ -146,7 +147,9 @@ class FootFrame:
         site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
         geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
         body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
-        sphere = geom >= 0 and model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_SPHERE
+        # A sphere that touches nothing (a visual ball) is no foot: its body is the frame then.
+        colliding = geom >= 0 and bool(model.geom_contype[geom] or model.geom_conaffinity[geom])
+        sphere = colliding and model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_SPHERE
         self.height = 0.0
         if site >= 0:
             self.kind, self.id = mujoco.mjtObj.mjOBJ_SITE, site
@@ -156,9 +159,11 @@ class FootFrame:
         elif body >= 0:
             self.kind, self.id = mujoco.mjtObj.mjOBJ_BODY, body
         elif geom >= 0:
-            raise ValueError(f"foot frame {name!r} is a geom that is not a sphere; name a site on its sole instead")
+            raise ValueError(
+                f"foot frame {name!r} is a geom that is not a colliding sphere; name a site on its sole instead"
+            )
         else:
-            raise ValueError(f"foot frame {name!r} is neither a site, a sphere geom nor a body of the model")
+            raise ValueError(f"foot frame {name!r} is neither a site, a colliding sphere geom nor a body of the model")
 
     def pose(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         if self.kind == mujoco.mjtObj.mjOBJ_SITE:

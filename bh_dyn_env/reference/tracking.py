@@ -72,13 +72,13 @@ def replay_errors(model: mujoco.MjModel, spec: BipedSpec, reference: ReferenceTr
 class ReferenceTracker:
     """The LIPM reference of a model, indexed by control step, and the errors against it.
 
-    Measurements and targets share one layout: the whole-body CoM (3), the two foot sites
+    Measurements and targets share one layout: the whole-body CoM (3), the two foot frames
     (2 x 3) and the tracked joint angles.
 
     Args:
         model: The biped's model; the reference is generated on it.
         data: The simulation whose state is measured.
-        spec: Root body, foot frames (sites, or bodies) and IK joints of the biped.
+        spec: Root body, foot frames (sites, sphere geoms or bodies) and IK joints of the biped.
         joints: Distinct hinge or slide joints whose angles are tracked (the actuated ones).
         gait: Gait parameters of the reference.
         dt: Control period (s); sample ``k`` is the target at ``k * dt`` after reset.
@@ -100,7 +100,7 @@ class ReferenceTracker:
         joints = checked_joints(model, joints)  # before the IK, which takes longer
         self.joint_qpos = model.jnt_qposadr[name_ids(model, mujoco.mjtObj.mjOBJ_JOINT, joints)]
         self.reference: ReferenceTrajectory = generate_reference(model, spec, gait, dt, home=home)
-        self._model_sizes = (model.nq, model.nbody, model.nsite)
+        self._model_sizes = (model.nq, model.nbody, model.nsite, model.ngeom)
         self._root = name_id(model, mujoco.mjtObj.mjOBJ_BODY, spec.root_body)
         self._feet = [FootFrame(model, name) for name in spec.feet]  # the IK's frames, so its targets apply
         self.bind(data)
@@ -128,8 +128,8 @@ class ReferenceTracker:
         """
         if not isinstance(data, mujoco.MjData):
             raise ValueError(f"data must be a mujoco.MjData, got {type(data).__name__}")
-        if (data.qpos.size, len(data.xpos), len(data.site_xpos)) != self._model_sizes:
-            raise ValueError("data is not of the tracker's model: its qpos, bodies or sites differ in number")
+        if (data.qpos.size, len(data.xpos), len(data.site_xpos), len(data.geom_xpos)) != self._model_sizes:
+            raise ValueError("data is not of the tracker's model: its qpos, bodies, sites or geoms differ in number")
         # Live views (MjData's buffers never move) whose concatenation is a measurement.
         self._views = (
             data.subtree_com[self._root],
@@ -143,9 +143,9 @@ class ReferenceTracker:
             self._extend(max(2 * self.length, k + 1))
 
     def measure(self) -> np.ndarray:
-        """The CoM, foot sites and joint angles, as a new vector laid out like the targets.
+        """The CoM, foot frames and joint angles, as a new vector laid out like the targets.
 
-        After ``mj_step`` these are MuJoCo's: the CoM and sites from the kinematics of the last
+        After ``mj_step`` these are MuJoCo's: the CoM and frames from the kinematics of the last
         substep's start (one timestep behind ``qpos``), as Gymnasium's MuJoCo envs read them.
         """
         return np.concatenate(self._views)
