@@ -1,6 +1,6 @@
 """Accuracy of every registered environment's LIPM reference on its model, and the torque it needs.
 
-For each environment: the largest distance of a sole from its target and of the whole-body CoM
+For each environment: the largest distance of a foot frame from its target and of the whole-body CoM
 from its target when base and joints are set from the reference, and the smallest margin of a
 tracked joint from its limits. Then, by inverse dynamics, the torque each joint of the stance leg
 needs to follow the reference in single support, against its actuator's peak: the reference is
@@ -27,12 +27,12 @@ from bh_dyn_env.reference.ik import FootFrame
 def accuracy(base: gym.Env, reference: ReferenceTrajectory) -> dict[str, float]:
     """Replay errors (m) and joint-limit margin (deg) of ``reference`` on the unwrapped env ``base``'s model."""
     model, spec = base.model, base.biped_spec
-    sole, com = replay_errors(model, spec, reference)
+    foot, com = replay_errors(model, spec, reference)
     joints = [model.joint(name) for name in spec.leg_joints]
     angles = reference.qpos[:, [joint.qposadr[0] for joint in joints]]
     low, high = np.array([joint.range for joint in joints]).reshape(-1, 2).T
     margin = float(np.degrees(min((angles - low).min(), (high - angles).min())))
-    return {"samples": len(reference), "sole_error": sole, "com_error": com, "limit_margin_deg": margin}
+    return {"samples": len(reference), "foot_error": foot, "com_error": com, "limit_margin_deg": margin}
 
 
 def single_support_torque(base: gym.Env, reference: ReferenceTrajectory) -> dict[str, dict[str, float]]:
@@ -98,7 +98,7 @@ def main() -> dict[str, dict[str, float]]:
         reference = generate_reference(base.model, base.biped_spec, base.gait, base.dt, use_cache=False)  # solved anew
         results[env_id] = r = accuracy(base, reference)
         torques[env_id] = single_support_torque(base, reference)
-        errors = f"max sole error {r['sole_error']:.2e} m, max CoM error {r['com_error']:.2e} m"
+        errors = f"max foot error {r['foot_error']:.2e} m, max CoM error {r['com_error']:.2e} m"
         margin = f"smallest joint-limit margin {r['limit_margin_deg']:.2f} deg"
         print(f"{env_id:20s} {r['samples']:4d} samples: {errors}, {margin}")
     print("\nTorque the reference needs in single support over the actuator's peak, stance leg: median (share of")

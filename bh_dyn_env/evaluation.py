@@ -233,7 +233,7 @@ class EpisodeResult:
             sampled at the end of each control step (the step's ``info["mechanical_energy"]``).
         cost_of_transport: ``energy / (m g distance)``; ``None`` below 5 cm of progress.
         com_error: Mean distance of the CoM from the reference (m).
-        feet_error: Mean distance of a sole from its reference (m, RMS over the two feet).
+        feet_error: Mean distance of a foot frame from its reference (m, RMS over the two feet).
         joint_error: Mean RMS joint-angle error from the reference (rad).
     """
 

@@ -125,6 +125,17 @@ def test_cold_starts_run_without_the_gl_backend(monkeypatch):
     assert perf_env.run_fresh(code) == {"gl": None, "opengl": False}
 
 
+def test_cold_starts_read_the_packages_bytecode(monkeypatch):
+    """With PYTHONDONTWRITEBYTECODE set, as on the CI machine, every fresh interpreter compiled the package from its
+    sources (about 30 ms of make) where an installed one reads the bytecode pip wrote: they run without it."""
+    monkeypatch.setenv("PYTHONDONTWRITEBYTECODE", "1")
+    code = """
+        import json, sys
+        print(json.dumps({"dont_write": sys.dont_write_bytecode}))
+    """
+    assert perf_env.run_fresh(code) == {"dont_write": False}
+
+
 def test_peak_rss_is_the_measured_interpreters_own():
     """The memory figure is the fresh interpreter's own peak: ru_maxrss, which it used to read, keeps the peak of
     the process that forked it, and all fourteen tabled runs reported the perf script's own memory with it."""
@@ -141,11 +152,11 @@ def test_reference_accuracy_script():
     result = subprocess.run(
         [sys.executable, str(ROOT / "benchmarks" / "reference_accuracy.py")], capture_output=True, text=True, check=True
     )
-    lines = [line for line in result.stdout.splitlines() if "max sole error" in line]
+    lines = [line for line in result.stdout.splitlines() if "max foot error" in line]
     assert [line.split()[0] for line in lines] == list(bh_dyn_env.ENV_IDS)
     for line in lines:
-        sole = float(line.split("max sole error ")[1].split()[0])
-        assert sole < 5e-3
+        foot = float(line.split("max foot error ")[1].split()[0])
+        assert foot < 5e-3
     torque = result.stdout.split("above the peak)")[1].strip().splitlines()
     assert [line.split()[0] for line in torque] == list(bh_dyn_env.ENV_IDS)
     bh = dict(re.findall(r"(\w+) ([\d.]+) \(\d+%\)", torque[0]))

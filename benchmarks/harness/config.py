@@ -316,7 +316,7 @@ class ExperimentArgs:
     progress: bool = True
     """Progress bars (shown on a terminal only)."""
     final_window: float = 0.1
-    """Share of the budget, at its end, whose episodes make the final figures of the summary."""
+    """Share of each run's steps, at their end, whose episodes make the final figures of the summary."""
     plot_points: int = 50
     """Bins along the step axis of the curves."""
     env_kwargs: str = "{}"

@@ -17,11 +17,11 @@ from harness.spec import ArmSpec
 SUMMED_INFO = ("mechanical_energy",)
 AVERAGED_INFO = {"tracking_error": ("com", "feet", "joints")}
 # What each diagnostic column holds, for the plots: the tracking errors are the env's squared
-# distances (both soles summed, all tracked joints summed), not distances.
+# distances (both feet summed, all tracked joints summed), not distances.
 DIAGNOSTIC_UNITS = {
     "mechanical_energy": "J",
     "tracking_error_com": "squared, m²",
-    "tracking_error_feet": "squared, both soles, m²",
+    "tracking_error_feet": "squared, both feet, m²",
     "tracking_error_joints": "squared, all joints, rad²",
 }
 

@@ -124,8 +124,8 @@ class HumanoidLIPMEnv(BHDynEnv):
     inverse dynamics (`python benchmarks/reference_accuracy.py`).
 
     ## Starting State
-    The `home` keyframe (hips flexed 0.2 rad about $y$, knees bent 0.3 rad, soles on the floor,
-    torso at 1.283 m, CoM at 0.832 m above the soles) with uniform noise in $[-0.01, 0.01]$
+    The `home` keyframe (hips flexed 0.2 rad about $y$, knees bent 0.3 rad, foot spheres on the
+    floor, torso at 1.283 m, CoM at 0.832 m above the floor) with uniform noise in $[-0.01, 0.01]$
     added to every `qpos` and `qvel` entry (the torso quaternion is renormalised). Unlike
     `Humanoid-v5`, which drops its straight-legged model from 0.1 m above the floor, the
     episode starts where the reference starts.

@@ -32,7 +32,7 @@ __all__ = ["ReferenceTrajectory", "generate_reference", "home_qpos", "model_fing
 FORMAT_VERSION = 3
 CACHE_DIR = Path(__file__).parent / "cache"
 REBUILD_COMMAND = "python -m bh_dyn_env.reference --rebuild-cache"
-# Soles within this distance (m) of their targets, and the CoM likewise.
+# Foot frames within this distance (m) of their targets, and the CoM likewise.
 IK_TOLERANCE = 1e-6
 
 _ARRAYS = ("com", "feet", "qpos", "stance", "stride")
@@ -303,7 +303,7 @@ def _cached(key: str) -> ReferenceTrajectory | None:
         reference = ReferenceTrajectory.load(path)
         if reference.key != key:  # a file renamed, or copied in by hand
             raise ValueError(f"{path} holds the reference of key {reference.key}, not of its name")
-    except ValueError as error:  # a damaged file: the reference is solved instead, as without a cache
+    except ValueError as error:  # a damaged or misnamed file: the reference is solved, as without a cache
         warnings.warn(f"{error}; solving the reference instead. Rebuild the cache with {REBUILD_COMMAND}", stacklevel=2)
         return None
     return _remember(reference)
