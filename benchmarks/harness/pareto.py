@@ -156,11 +156,12 @@ def _check_finite_returns(returns: list[tuple[tuple[float, ...] | None, np.ndarr
     infinite one makes the hypervolume inf and the expected utility NaN."""
     bad = np.flatnonzero(~np.isfinite(vectors).all(axis=1))
     if bad.size:
-        named = "; ".join(
-            f"{'the single-objective policy' if w is None else f'weights {list(w)}'}: {vectors[i].tolist()}"
-            for i, w in ((i, returns[i][0]) for i in bad)
-        )
+        named = "; ".join(f"{_policy_name(returns[i][0])}: {vectors[i].tolist()}" for i in bad)
         raise ValueError(f"the evaluation returned non-finite vector returns ({named}); the rewards must be finite")
+
+
+def _policy_name(weights: tuple[float, ...] | None) -> str:
+    return "the single-objective policy" if weights is None else f"weights {list(weights)}"
 
 
 class FrontEvaluator:

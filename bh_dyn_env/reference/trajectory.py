@@ -236,8 +236,14 @@ def _key(
     model: mujoco.MjModel, spec: BipedSpec, gait: GaitParameters, dt: float, home: np.ndarray | None = None
 ) -> str:
     home = home_qpos(model, spec) if home is None else home
-    fields = [FORMAT_VERSION, model_fingerprint(model), dataclasses.asdict(spec), dataclasses.asdict(gait), dt]
-    fields.append(_named_elements(model, spec))
+    fields = [
+        FORMAT_VERSION,
+        model_fingerprint(model),
+        dataclasses.asdict(spec),
+        dataclasses.asdict(gait),
+        dt,
+        _named_elements(model, spec),
+    ]
     payload = json.dumps([*fields, home.tolist()], sort_keys=True)
     return hashlib.sha256(payload.encode()).hexdigest()[:32]
 
