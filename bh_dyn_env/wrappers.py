@@ -182,9 +182,9 @@ class LIPMTrackingReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
     Args:
         env: A single-objective MuJoCo environment (``env.unwrapped`` has ``model``, ``data``
             and ``dt``).
-        spec: The biped's root body, right and left foot frames (sites, sphere geoms or bodies), leg joints
-            (both moved by the IK and tracked) and walking direction; or a dict of those
-            fields, as a JSON env spec gives it back.
+        spec: The biped's root body, right and left foot frames (sites, colliding sphere geoms or
+            bodies), leg joints (both moved by the IK and tracked) and walking direction; or a dict
+            of those fields, as a JSON env spec gives it back.
         gait: Gait parameters, or a dict of fields changing the defaults; every duration must
             be a whole multiple of the env's ``dt``. By default the env's own ``gait`` where it
             has one (the package's envs), else the paper's, which suit a 0.01 s control period.

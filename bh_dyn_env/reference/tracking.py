@@ -78,7 +78,7 @@ class ReferenceTracker:
     Args:
         model: The biped's model; the reference is generated on it.
         data: The simulation whose state is measured.
-        spec: Root body, foot frames (sites, sphere geoms or bodies) and IK joints of the biped.
+        spec: Root body, foot frames (sites, colliding sphere geoms or bodies) and IK joints of the biped.
         joints: Distinct hinge or slide joints whose angles are tracked (the actuated ones).
         gait: Gait parameters of the reference.
         dt: Control period (s); sample ``k`` is the target at ``k * dt`` after reset.
