@@ -7,7 +7,8 @@ and link mass scaling, observation noise and uneven ground. Actuator noise is
 :class:`bh_dyn_env.wrappers.ActionNoise`.
 
 A scale given as a number is applied as is (an evaluation condition); a ``(low, high)`` pair
-is sampled uniformly at every reset (domain randomisation).
+is sampled uniformly at every reset (domain randomisation). The wrappers that write the model
+start from the values it holds when they are made and put them back at ``close()``.
 """
 
 from __future__ import annotations
@@ -147,7 +148,8 @@ def _default_root_body(base: gym.Env) -> str:
 
 
 class _ModelScale(_SeededWrapper):
-    """Scales a model field from its nominal value at every reset."""
+    """Scales a model field from its nominal value at every reset, and puts the nominal value back at
+    ``close()``: the model is the environment's, and a wrapper made on it later starts from nominal."""
 
     def __init__(self, env: gym.Env, scale: Scale):
         checked = _checked_scale(scale)
@@ -167,7 +169,14 @@ class _ModelScale(_SeededWrapper):
         """The smallest and largest factor the scale applies."""
         return self._scale if isinstance(self._scale, tuple) else (self._scale, self._scale)
 
+    def close(self):
+        self._restore()
+        super().close()
+
     def _apply(self) -> None:
+        raise NotImplementedError
+
+    def _restore(self) -> None:
         raise NotImplementedError
 
 
@@ -175,7 +184,7 @@ class FrictionScale(_ModelScale):
     """Scale the sliding friction of every geom (floor and feet alike).
 
     MuJoCo combines two geoms' frictions with their maximum, so scaling all geoms scales the
-    friction of every contact by the same factor.
+    friction of every contact by the same factor. ``close()`` restores the nominal frictions.
 
     Args:
         env: A MuJoCo environment, not already wrapped in ``FrictionScale``.
@@ -203,16 +212,23 @@ class FrictionScale(_ModelScale):
     def _apply(self) -> None:
         self.env.unwrapped.model.geom_friction[:, 0] = self._nominal * self._sample(self._scale)
 
+    def _restore(self) -> None:
+        self.env.unwrapped.model.geom_friction[:, 0] = self._nominal
+
 
 class MassScale(_ModelScale):
     """Scale the mass and inertia of every link; a range is sampled per link at each reset.
+
+    ``close()`` restores the nominal masses and inertias.
 
     Args:
         env: A MuJoCo environment, not already wrapped in ``MassScale``.
         scale: Mass factor for all links, or a ``(low, high)`` range sampled per link. It may not
             take a link's mass or principal inertia below ``mujoco.mjMINVAL`` (1e-15), which
             MuJoCo's compiler refuses for a moving body: below it the simulation warns of a
-            singular inertia matrix and steps on, unphysically.
+            singular inertia matrix and steps on, unphysically. Nor may it take the robot's mass or a
+            link's inertia above ``mujoco.mjMAXVAL`` (1e10), as for :class:`FrictionScale`: far above
+            it the subtree masses overflow to infinity, and the observation with them.
 
     Example:
         >>> import gymnasium as gym
@@ -233,14 +249,27 @@ class MassScale(_ModelScale):
         if lowest < mujoco.mjMINVAL:
             limit = f"MuJoCo's minimum for a moving body, mjMINVAL ({mujoco.mjMINVAL:g})"
             raise ValueError(f"scale {scale!r} gives a link a mass or inertia of {lowest:.3g}, below {limit}")
+        # The total mass bounds every subtree's, which the observation's cinert holds.
+        highest = max(self._mass.sum(), self._inertia.max(initial=0.0)) * self._extremes[1]
+        if highest > mujoco.mjMAXVAL:
+            limit = f"MuJoCo's limit mjMAXVAL ({mujoco.mjMAXVAL:g})"
+            raise ValueError(f"scale {scale!r} gives a mass or inertia of {highest:.3g}, above {limit}")
 
     def _apply(self) -> None:
-        base = self.env.unwrapped
-        factors = self._sample(self._scale, size=len(self._mass))
-        base.model.body_mass[:] = self._mass * factors
-        base.model.body_inertia[:] = self._inertia * factors[:, None]
-        # Subtree masses and other derived constants; reset overwrites the state it uses.
-        mujoco.mj_setConst(base.model, base.data)
+        # mj_setConst computes at qpos0 in the data it is given: the reset that follows overwrites that state.
+        self._write(self._sample(self._scale, size=len(self._mass)), self.env.unwrapped.data)
+
+    def _restore(self) -> None:
+        # No reset follows a close: scratch data keeps the simulation's state as it was.
+        model = self.env.unwrapped.model
+        self._write(np.ones(len(self._mass)), mujoco.MjData(model))
+
+    def _write(self, factors: np.ndarray, scratch: mujoco.MjData) -> None:
+        """Nominal masses and inertias times ``factors``, and the subtree masses and other constants from them."""
+        model = self.env.unwrapped.model
+        model.body_mass[:] = self._mass * factors
+        model.body_inertia[:] = self._inertia * factors[:, None]
+        mujoco.mj_setConst(model, scratch)
 
 
 class ObservationNoise(_SeededWrapper, gym.ObservationWrapper):
@@ -286,9 +315,10 @@ class RoughTerrain(_SeededWrapper):
     """Uneven ground: random smooth bumps on the height field of ``scene_rough.xml``.
 
     The environment must be made with ``xml_file="scene_rough.xml"`` (or a model with a
-    height field named ``terrain`` whose geom sits at z = 0). Bumps rise from z = 0 to at most
-    ``height``; the ground within ``flat_radius`` of the start stays level, so the robot
-    starts standing.
+    height field named ``terrain`` whose geom lies in the world body, unrotated, at z = 0).
+    Bumps rise from z = 0 to at most ``height``; the ground within ``flat_radius`` of the start
+    stays level, so the robot starts standing. ``close()`` restores the height field's own
+    heights.
 
     Args:
         env: A MuJoCo environment built on a model with the ``terrain`` height field, not
@@ -314,6 +344,7 @@ class RoughTerrain(_SeededWrapper):
             raise ValueError(
                 "RoughTerrain needs a height field named 'terrain': make the env with xml_file='scene_rough.xml'"
             )
+        geom = _terrain_geom(model, hfield)
         elevation = float(model.hfield_size[hfield, 2])
         if not (is_finite_number(height) and 0 <= height <= elevation):
             raise ValueError(f"height must be in [0, {elevation}] (the height field's elevation), got {height!r}")
@@ -334,12 +365,13 @@ class RoughTerrain(_SeededWrapper):
         self._wavelength = wavelength
         self._flat_radius = flat_radius
         self._elevation = elevation
-        self._grid = self._cell_centres(model)
+        self._grid = self._cell_centres(model, geom)
+        start = model.hfield_adr[hfield]
+        self._samples = slice(start, start + int(model.hfield_nrow[hfield]) * int(model.hfield_ncol[hfield]))
+        self._own_heights = model.hfield_data[self._samples].copy()
 
-    def _cell_centres(self, model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    def _cell_centres(self, model: mujoco.MjModel, geom: int) -> tuple[np.ndarray, np.ndarray]:
         """World x (columns) and y (rows) of the height field's samples."""
-        is_terrain = (model.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD) & (model.geom_dataid == self._hfield)
-        geom = int(np.flatnonzero(is_terrain)[0])
         rx, ry = model.hfield_size[self._hfield, :2]
         cx, cy = model.geom_pos[geom, :2]
         nrow, ncol = model.hfield_nrow[self._hfield], model.hfield_ncol[self._hfield]
@@ -361,13 +393,31 @@ class RoughTerrain(_SeededWrapper):
         distance = np.hypot(*np.meshgrid(x, y))
         heights *= np.clip((distance - self._flat_radius) / self._wavelength, 0.0, 1.0)
         # Stored heights are fractions of the elevation; rows run along y, columns along x.
-        model = self.env.unwrapped.model
-        start, size = model.hfield_adr[self._hfield], len(x) * len(y)
-        model.hfield_data[start : start + size] = (heights / self._elevation).ravel()
+        self.env.unwrapped.model.hfield_data[self._samples] = (heights / self._elevation).ravel()
         self._upload()
+
+    def close(self):
+        self.env.unwrapped.model.hfield_data[self._samples] = self._own_heights
+        super().close()
 
     def _upload(self) -> None:
         """Refresh the height field in an open rendering context, if any."""
         renderer = getattr(self.env.unwrapped, "mujoco_renderer", None)
         for viewer in getattr(renderer, "_viewers", {}).values():
             mujoco.mjr_uploadHField(self.env.unwrapped.model, viewer.con, self._hfield)
+
+
+def _terrain_geom(model: mujoco.MjModel, hfield: int) -> int:
+    """The geom of the ``terrain`` height field, or a ValueError unless it lies level in the world at z = 0, as
+    the bumps are drawn: their grid is laid out in world coordinates, rising from the floor the robot starts on."""
+    geoms = np.flatnonzero((model.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD) & (model.geom_dataid == hfield))
+    if len(geoms) == 0:
+        raise ValueError("RoughTerrain needs a geom of the 'terrain' height field: no geom of the model uses it")
+    geom = int(geoms[0])
+    body, pos, quat = int(model.geom_bodyid[geom]), model.geom_pos[geom].tolist(), model.geom_quat[geom].tolist()
+    if not (body == 0 and pos[2] == 0 and quat == [1, 0, 0, 0]):
+        raise ValueError(
+            "RoughTerrain needs the 'terrain' height field's geom in the world body, unrotated and at z = 0, "
+            f"got body {body}, pos {pos}, quat {quat}"
+        )
+    return geom

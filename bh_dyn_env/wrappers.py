@@ -115,7 +115,8 @@ class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
         action = checked_action(action, self._scale.shape)
         noisy = action + self._scale * self._noise_rng.standard_normal(self._scale.shape)
         np.clip(noisy, self._low, self._high, out=noisy)
-        return self.env.step(noisy.astype(self._dtype))
+        # The space's dtype, or the action's where it is finer: sigma=0 passes a float64 action through unrounded.
+        return self.env.step(noisy.astype(np.result_type(action.dtype, self._dtype), copy=False))
 
 
 def _as_spec(spec: BipedSpec | dict) -> BipedSpec:

@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from bh_dyn_env import robot
 from bh_dyn_env.evaluation import (
     BASELINES,
     Baseline,
@@ -216,6 +217,59 @@ def test_mass_scale_at_its_limit_simulates():
         observation, reward, *_ = env.step(env.action_space.sample())
         assert np.isfinite(observation).all() and np.isfinite(reward)
     assert [w.number for w in env.unwrapped.data.warning] == [0] * len(env.unwrapped.data.warning)
+
+
+def test_mass_scale_at_its_upper_limit_simulates():
+    """At the largest scale MassScale accepts, the robot weighs mujoco.mjMAXVAL and MuJoCo steps it finitely,
+    without a warning or a divergence."""
+    model = gym.make("bh-dyn-v0").unwrapped.model
+    scale = mujoco.mjMAXVAL / max(model.body_mass.sum(), model.body_inertia.max()) * (1 - 1e-9)
+    env = MassScale(gym.make("bh-dyn-v0", terminate_when_unhealthy=False), scale=scale)
+    observation, _ = env.reset(seed=0)
+    env.action_space.seed(0)
+    assert env.unwrapped.model.body_subtreemass[1] == pytest.approx(mujoco.mjMAXVAL)
+    for _ in range(30):
+        assert np.isfinite(observation).all()
+        observation, reward, *_ = env.step(env.action_space.sample())
+        assert np.isfinite(reward)
+    assert [w.number for w in env.unwrapped.data.warning] == [0] * len(env.unwrapped.data.warning)
+
+
+MODEL_WRITERS = {
+    "friction": lambda env: FrictionScale(env, scale=(0.4, 1.6)),
+    "mass": lambda env: MassScale(env, scale=(0.7, 1.3)),
+    "rough": lambda env: RoughTerrain(env, height=0.05),
+}
+
+
+def model_fields(model: mujoco.MjModel) -> dict[str, np.ndarray]:
+    """Copies of the model fields the perturbations write."""
+    names = ("body_mass", "body_inertia", "body_subtreemass", "geom_friction", "hfield_data")
+    return {name: getattr(model, name).copy() for name in names}
+
+
+@pytest.mark.parametrize("name", MODEL_WRITERS)
+def test_closing_a_model_writer_restores_the_model_and_keeps_the_state(name):
+    """close() puts the model's nominal fields back, so a wrapper made later on the same env scales from nominal
+    (a fixed scale of 1 had applied the closed wrapper's last draw), and leaves the simulation's state alone."""
+    base = gym.make("bh-dyn-v0", xml_file="scene_rough.xml")
+    model, data = base.unwrapped.model, base.unwrapped.data
+    nominal = model_fields(model)
+    env = MODEL_WRITERS[name](base)
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(np.full(env.action_space.shape, 0.2, dtype=np.float32))
+    assert any(not np.array_equal(now, nominal[key]) for key, now in model_fields(model).items())
+    state = [field.copy() for field in (data.qpos, data.qvel, data.xpos)]
+    env.close()
+    for key, now in model_fields(model).items():
+        np.testing.assert_array_equal(now, nominal[key], err_msg=key)
+    for field, was in zip((data.qpos, data.qvel, data.xpos), state, strict=True):
+        np.testing.assert_array_equal(field, was)
+    again = MassScale(base, scale=1.0) if name == "mass" else FrictionScale(base, scale=1.0)
+    again.reset(seed=1)
+    for key, now in model_fields(model).items():
+        np.testing.assert_array_equal(now, nominal[key], err_msg=key)
 
 
 def test_observation_noise_at_its_limit_stays_finite():
@@ -496,6 +550,9 @@ ROUGH_SCENE = {"xml_file": "scene_rough.xml"}
         # Links of 1e-21 to 1e-19 kg: MuJoCo warned of a singular inertia matrix and stepped on.
         (lambda: MassScale(gym.make("bh-dyn-v0"), scale=1e-20), "gives a link a mass or inertia of 6.05e-25, below"),
         (lambda: MassScale(gym.make("bh-dyn-v0"), scale=(1e-12, 1.0)), "of 6.05e-17, below MuJoCo's minimum"),
+        # At 1e307 the subtree masses overflowed to inf, and the observation and the reward turned NaN.
+        (lambda: MassScale(gym.make("bh-dyn-v0"), scale=1e9), "gives a mass or inertia of 3.31e+10, above MuJoCo's"),
+        (lambda: MassScale(gym.make("bh-dyn-v0"), scale=(0.5, 1e9)), "of 3.31e+10, above MuJoCo's limit mjMAXVAL"),
         (lambda: Push(gym.make("CartPole-v1"), root_body="pole"), "Push needs a MuJoCo environment"),
         (lambda: FrictionScale(gym.make("CartPole-v1")), "FrictionScale needs a MuJoCo environment"),
         (lambda: RoughTerrain(gym.make("CartPole-v1")), "RoughTerrain needs a MuJoCo environment"),
@@ -507,6 +564,27 @@ def test_perturbation_argument_errors(factory, message):
     wrong."""
     with pytest.raises(ValueError, match=re.escape(message)):
         factory()
+
+
+@pytest.mark.parametrize(
+    "floor, message",
+    [
+        # The bumps' grid came from no geom: an IndexError.
+        ('type="plane" size="2 16 0.1" pos="0 14 0"', "needs a geom of the 'terrain' height field: no geom"),
+        # Bumps rising from 0.1 m, with the robot starting at the floor's z = 0.
+        ('type="hfield" hfield="terrain" pos="0 14 0.1"', "unrotated and at z = 0, got body 0, pos [0.0, 14.0, 0.1]"),
+        ('type="hfield" hfield="terrain" pos="0 14 0" quat="0 0 0 1"', "quat [0.0, 0.0, 0.0, 1.0]"),
+    ],
+)
+def test_rough_terrain_needs_its_height_field_level_at_z_0(floor, message, tmp_path):
+    """A model whose terrain height field has no geom, or one raised or turned, is refused with what is wrong."""
+    xml = robot.XML_DIR
+    scene = (xml / "scene_rough.xml").read_text().replace('file="bh_biped.xml"', f'file="{xml / "bh_biped.xml"}"')
+    assert scene.count('type="hfield" hfield="terrain" pos="0 14 0"') == 1
+    path = tmp_path / "scene.xml"
+    path.write_text(scene.replace('type="hfield" hfield="terrain" pos="0 14 0"', floor))
+    with pytest.raises(ValueError, match=re.escape(message)):
+        RoughTerrain(gym.make("bh-dyn-v0", xml_file=str(path)))
 
 
 @pytest.mark.parametrize(

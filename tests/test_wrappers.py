@@ -136,13 +136,18 @@ def test_step_results_pass_through():
     assert np.any(info["applied"] != 0)  # the env was given the noisy action
 
 
-def test_zero_sigma_passes_actions_through():
-    """sigma=0 applies the action as given (clipped)."""
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_zero_sigma_passes_actions_through(dtype):
+    """sigma=0 applies the action as given (clipped), in its own precision: a float64 action was rounded to the
+    space's float32, 0.1 reaching the env as 0.10000000149."""
     env = ActionNoise(RecordingEnv(), sigma=0.0)
     env.reset(seed=0)
-    action = np.array([0.3, 1.5, 0.9, -1.0], dtype=np.float32)
+    action = np.array([0.1, 1.5, 0.9, -1.0], dtype=dtype)
     env.step(action)
-    np.testing.assert_array_equal(env.unwrapped.received[-1], np.array([0.3, 1.5, 0.4, -1.0], dtype=np.float32))
+    received = env.unwrapped.received[-1]
+    assert received.dtype == dtype
+    high = env.action_space.high[2]  # the clipped entry lands on the space's float32 bound
+    np.testing.assert_array_equal(received, np.array([0.1, 1.5, high, -1.0], dtype=dtype))
 
 
 def test_per_dimension_sigma():
