@@ -23,8 +23,14 @@ _NOISE_STREAM = 0x4E4F495345  # "NOISE"
 
 
 def recorded(value: object) -> object:
-    """A constructor argument as the env spec records it: arrays as lists, so ``spec.to_json()`` works."""
-    return value.tolist() if isinstance(value, np.ndarray) else value
+    """A constructor argument as the env spec records it: arrays as lists and NumPy scalars as Python numbers,
+    within tuples and lists too, so ``spec.to_json()`` works."""
+    if isinstance(value, np.ndarray | np.generic):
+        return value.tolist()
+    if isinstance(value, tuple | list):
+        items = [recorded(item) for item in value]
+        return items if isinstance(value, list) else tuple(items)
+    return value
 
 
 def wrapper_chain(env: gym.Env) -> Iterator[gym.Wrapper]:

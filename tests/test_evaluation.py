@@ -444,10 +444,12 @@ def test_model_writing_wrappers_refuse_a_copy_beneath(stack):
 
 
 def test_wrapped_spec_with_array_arguments_round_trips_through_json():
-    """Array arguments are recorded as lists: spec.to_json() raised on an ndarray, and the remade env matches."""
+    """Array arguments are recorded as lists and NumPy scalars as numbers: spec.to_json() raised on an ndarray
+    and on a float32, and the remade env matches."""
     from bh_dyn_env.wrappers import ActionNoise
 
     env = ActionNoise(gym.make("bh-dyn-v0"), sigma=np.full(14, 0.1))
+    env = MassScale(Push(env, speed=np.float32(0.5)), scale=(np.float32(0.9), np.float64(1.1)))
     env = FrictionScale(ObservationNoise(env, sigma=np.full(455, 0.01)), scale=np.array([0.5, 0.6]))
     remade = gym.make(gym.envs.registration.EnvSpec.from_json(env.spec.to_json()))
     np.testing.assert_array_equal(remade.reset(seed=0)[0], env.reset(seed=0)[0])
