@@ -611,7 +611,10 @@ def test_report_without_an_arms_timing(smoke_root, tmp_path):
         (["--seeds", "1", "1"], "seeds must be distinct"),
         (["--arms", "sac", "sac"], "arms must name distinct arms"),
         (["--env-kwargs", "{not json"], "env_kwargs is not valid JSON"),
-        (["--env-kwargs", '{"no_such_option": 1}'], "no_such_option"),
+        # Blamed on the robustness evaluation before, with --robustness.no-enabled as the fix.
+        (["--env-kwargs", '{"no_such_option": 1}'], "cannot make 'bh-dyn-v0' with env_kwargs {'no_such_option': 1}"),
+        (["--env-id", "nonexistent-v0"], "cannot make 'nonexistent-v0' with env_kwargs {}: Environment `nonexistent`"),
+        (["--mo-env-id", "nonexistent-v0"], "cannot make 'nonexistent-v0' with env_kwargs {}: Environment"),
         (["--front.weights", "0.5,0.5"], "front.weights: '0.5,0.5' has 2 values"),
         (["--front.n-weights", "100", "--front.episodes", "5"], "more than front.max_cost"),
         (["--mo-env-id", "mo-humanoid-v4", "--robustness.no-enabled"], "cannot be evaluated on the vector objectives"),
@@ -635,6 +638,13 @@ def test_report_without_an_arms_timing(smoke_root, tmp_path):
         (["--robustness.episodes", "0"], "robustness.episodes must be a positive integer"),
         # Accepted before: a run that never trains, a scalar learner on a vector reward, late failures.
         (["--budget.chunks", "1", "--sac.learning-starts", "150"], "sac.learning_starts (150) is not below the run's"),
+        # Accepted before, and the run failed after its first chunk: SB3's last rollout overran the chunk's end.
+        (["--sac.train-freq", "4"], "sac.train_freq (4) does not divide budget.chunk_steps (150)"),
+        # Accepted before: the evaluation after the only chunk was costed as if 1000 chunks came first.
+        (
+            ["--budget.chunks", "1", "--budget.eval-every", "1000", "--front.max-episode-steps", "1000"],
+            "every 150 training steps, more than front.max_cost",
+        ),
         (["--env-id", "mo-bh-dyn-v0"], "'mo-bh-dyn-v0' is multi-objective"),
         (["--seeds", "4294967296"], "seeds must be at most 2,147,483,647"),
         (["--ray-address", "127.0.0.1:1"], "ray_address is for --backend ray"),

@@ -216,6 +216,38 @@ def test_a_resume_whose_first_step_is_sampled_logs_that_steps_losses(tmp_path, h
     assert {name: logged[0][1][name] for name in before_stop} == before_stop
 
 
+def test_a_stop_within_a_rollout_waits_for_its_end_and_the_resume_finishes(tmp_path, harness, monkeypatch):
+    """With train_freq 3, a stop asked for at step 7 lands at step 9, between two rollouts, and the resumed run
+    collects whole rollouts to each chunk's end. Stopped at step 7, the resume overran its chunk (to 151) and
+    failed."""
+    import exp2_sac_reference as exp2
+    from harness import run
+    from harness.config import parse
+
+    arguments = ["--preset", "smoke", "--seeds", "0", "--arms", "with_reference", "--sac.train-freq", "3"]
+    experiment = exp2.build(parse(exp2.Args, exp2.PRESETS, [*arguments, "--robustness.no-enabled"]), tmp_path, 1)
+    stop = experiment.directory / run.STOP_FILE
+    beat = run._Heartbeat.__call__
+
+    def asked_at_step_7(self, steps: int) -> None:
+        if steps == 7:
+            stop.touch()
+        beat(self, steps)
+
+    monkeypatch.setattr(run._Heartbeat, "__call__", asked_at_step_7)
+    session = run._Session(experiment, experiment.arms[0], 0)
+    try:
+        assert session.run() == "stopped"
+    finally:
+        session.close()
+    checkpoint = json.loads((experiment.run_dir(experiment.arms[0], 0) / "checkpoint" / "state.json").read_text())
+    assert checkpoint["steps"] == 9
+    stop.unlink()
+    assert run.run_job(experiment, "with_reference", 0)["status"] == "finished"
+    status = json.loads((experiment.run_dir(experiment.arms[0], 0) / "status.json").read_text())
+    assert status["steps"] == experiment.total_steps
+
+
 def test_training_on_past_a_finish_removes_the_final_outputs(tmp_path, harness):
     """A finished run given more chunks drops its final.json and its evaluations' files; stopped, it reports none."""
     from harness.report import write_report

@@ -143,7 +143,8 @@ def experiment_from_args(
         front.check()
         env_kwargs = args.parsed_env_kwargs()
         spec = resolve_front(front, vector_env_id, _reward_dim(vector_env_id, env_kwargs), env_kwargs)
-        between = args.budget.chunk_steps * args.budget.eval_every
+        # The shortest gap between two evaluations: one also follows the last chunk, which may come sooner.
+        between = args.budget.chunk_steps * (args.budget.chunks % args.budget.eval_every or args.budget.eval_every)
         check_cost(spec, front, between, any(arm.multi_objective for arm in arms))
     return Experiment(
         name=args.exp_name,
@@ -223,13 +224,19 @@ def _reward_dim(env_id: str | None, env_kwargs: Mapping[str, object]) -> int:
 
 def check_experiment(experiment: Experiment) -> None:
     """Make every arm's environments once, so that a bad id, option or wrapper fails here, named;
-    and refuse an arm whose learning would never start within the budget."""
+    and refuse an arm whose learning would never start within the budget, or would overrun its chunks."""
     for arm in experiment.arms:
         starts = arm.hyperparameters.get("learning_starts", 0)
         if starts >= experiment.total_steps:
             raise ValueError(
                 f"arm {arm.name}: {arm.algo}.learning_starts ({starts:,}) is not below the run's "
                 f"{experiment.total_steps:,} steps (budget.chunks x budget.chunk_steps): it would never train"
+            )
+        every = arm.hyperparameters.get("train_freq", 1)
+        if experiment.chunk_steps % every:
+            raise ValueError(
+                f"arm {arm.name}: {arm.algo}.train_freq ({every:,}) does not divide budget.chunk_steps "
+                f"({experiment.chunk_steps:,}): SB3 collects train_freq steps at a time, past the chunk's end"
             )
         train = _made(arm, vector=False)
         if not arm.multi_objective and hasattr(train.unwrapped, "reward_space"):

@@ -260,6 +260,10 @@ class RobustnessConfig:
             return
         from harness.robustness import chosen_conditions, evaluated_env_kwargs
 
+        try:  # the training env itself first: its errors are the env's, not the evaluation's
+            gym.make(env_id, disable_env_checker=True, **env_kwargs).close()
+        except (ValueError, TypeError, gym.error.Error) as error:
+            raise ValueError(f"cannot make {env_id!r} with env_kwargs {dict(env_kwargs)}: {error}") from None
         kwargs = evaluated_env_kwargs(env_kwargs)
         try:
             check_setup(chosen_conditions(self.conditions, env_id), kwargs)

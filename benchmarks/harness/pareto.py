@@ -113,7 +113,8 @@ def check_cost(spec: FrontSpec, config: FrontConfig, steps_between: int, multi_o
             f"the front evaluation may take {worst} steps ({points} points x {spec.episodes} episodes x "
             f"{spec.max_episode_steps} steps) every {steps_between} training steps, more than front.max_cost "
             f"({config.max_cost}) per training step: lower front.n_weights, front.episodes or "
-            "front.max_episode_steps, or raise budget.eval_every or front.max_cost"
+            "front.max_episode_steps, or raise front.max_cost or budget.eval_every (a divisor of budget.chunks: "
+            "an evaluation also follows the last chunk)"
         )
 
 

@@ -86,18 +86,25 @@ def run_job(experiment: Experiment, arm_name: str, seed: int) -> dict[str, Any]:
 
 
 class _Heartbeat:
-    """Runs before every environment step: honours a stop request, and every PROGRESS_SECONDS
-    flushes the logs (so they can be watched live) and refreshes progress.json."""
+    """Runs before every environment step: honours a stop request at a multiple of ``stop_every`` steps,
+    and every PROGRESS_SECONDS flushes the logs (so they can be watched live) and refreshes progress.json.
 
-    def __init__(self, stop_file: Path, progress_file: Path, total: int, flush: Callable[[], None]) -> None:
+    ``stop_every`` is an SB3 arm's ``train_freq``: stopped between its rollouts, a resumed run collects
+    whole rollouts to its chunk's end, where one stopped within a rollout would overrun it.
+    """
+
+    def __init__(
+        self, stop_file: Path, progress_file: Path, total: int, flush: Callable[[], None], stop_every: int = 1
+    ) -> None:
         self._stop_file = stop_file
         self._progress_file = progress_file
         self._total = total
         self._flush = flush
+        self._stop_every = stop_every
         self._last = 0.0
 
     def __call__(self, steps: int) -> None:
-        if self._stop_file.exists():
+        if steps % self._stop_every == 0 and self._stop_file.exists():
             self.write(steps)
             raise StopRequested
         now = time.monotonic()
@@ -144,7 +151,11 @@ class _Session:
         self.logger = RunLogger(experiment, arm, seed, loss_names(arm), names, self._state["wandb_id"], resume)
         progress = self._dir / "progress.json"
         self._heartbeat = _Heartbeat(
-            experiment.directory / STOP_FILE, progress, experiment.total_steps, self.logger.flush
+            experiment.directory / STOP_FILE,
+            progress,
+            experiment.total_steps,
+            self.logger.flush,
+            arm.hyperparameters.get("train_freq", 1),
         )
         self._env = EpisodeRecorder(env, self.logger.episode, self._heartbeat)
         # CAPQL's train() only records a reference point: evaluating is the harness's business.
