@@ -820,6 +820,8 @@ def main(argv: Sequence[str] | None = None) -> RobustnessReport:
         parser.error("--algo capql needs --weights, one per objective of --env")
     if algo != "capql" and args.weights is not None:  # an SB3 model or a baseline would ignore them
         parser.error("--weights were given, but only a CAPQL checkpoint (--algo capql) takes them")
+    import mo_gymnasium  # noqa: F401  (registers MO-Gymnasium's ids: named, they get the measurability message)
+
     try:  # an unknown id or keyword, named here rather than in a traceback from gym.make
         probe = gym.make(args.env, **args.env_kwargs)
     except (gym.error.Error, TypeError, ValueError) as error:

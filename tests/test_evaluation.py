@@ -1095,6 +1095,16 @@ def test_evaluation_command_names_a_file_that_is_no_capql_checkpoint(tmp_path, c
     assert not out.exists()
 
 
+def test_evaluation_command_names_an_mo_gymnasium_id_as_not_measurable(tmp_path):
+    """MO-Gymnasium's ids, which the robustness guide names, are known to a fresh interpreter's evaluation command:
+    it said mo-humanoid-v4 "doesn't exist" (MO-Gymnasium was never imported), not why it cannot be measured."""
+    command = [sys.executable, "-m", "bh_dyn_env.evaluation", "--policy", "hold", "--env", "mo-humanoid-v4"]
+    result = subprocess.run([*command, "--out", str(tmp_path / "out")], capture_output=True, text=True)
+    assert result.returncode == 2
+    assert "'mo-humanoid-v4' is not an environment of bh_dyn_env" in result.stderr
+    assert "doesn't exist" not in result.stderr
+
+
 def test_evaluation_command(tmp_path):
     """`python -m bh_dyn_env.evaluation` writes the JSON and the plot and prints the table."""
     out = tmp_path / "rob"
