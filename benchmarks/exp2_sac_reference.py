@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Literal
 
 from harness.cli import experiment_from_args, main
-from harness.config import SHORT_LEARNING_STARTS, Budget, ExperimentArgs, RobustnessConfig, SACConfig
+from harness.config import SHORT_LEARNING_STARTS, Budget, ExperimentArgs, RobustnessConfig, SACConfig, check_makes
 from harness.spec import ArmSpec, Experiment
 
 ARM_REFERENCE = {"with_reference": True, "without_reference": False}
@@ -45,6 +45,7 @@ class Args(ExperimentArgs):
         if "use_reference" in self.parsed_env_kwargs():
             raise ValueError("env_kwargs must not set use_reference: the arms set it")
         self.sac.check()
+        check_makes([self.env_id], self.parsed_env_kwargs())
         self.robustness.check(self.env_id, self.parsed_env_kwargs())
 
 

@@ -31,6 +31,7 @@ from harness.config import (
     FrontConfig,
     RobustnessConfig,
     SACConfig,
+    check_makes,
 )
 from harness.spec import Experiment
 
@@ -58,7 +59,9 @@ class Args(ExperimentArgs):
         self.sac.check()
         # Each arm's final policy is evaluated on the environment it trains on: CAPQL's is mo_env_id.
         arms = sac_and_capql_arms(self)
-        for env_id in dict.fromkeys(arms[name].env_id for name in self.arms):
+        env_ids = list(dict.fromkeys(arms[name].env_id for name in self.arms))
+        check_makes(env_ids, self.parsed_env_kwargs())
+        for env_id in env_ids:
             self.robustness.check(env_id, self.parsed_env_kwargs())
         self.capql.check()
 

@@ -8,7 +8,8 @@ and link mass scaling, observation noise and uneven ground. Actuator noise is
 
 A scale given as a number is applied as is (an evaluation condition); a ``(low, high)`` pair
 is sampled uniformly at every reset (domain randomisation). The wrappers that write the model
-start from the values it holds when they are made and put them back at ``close()``.
+put back at ``close()`` the values it held when they were made: the scales multiply them at
+every reset, and the ground of ``RoughTerrain`` replaces them.
 """
 
 from __future__ import annotations
@@ -264,12 +265,13 @@ class MassScale(_ModelScale):
         model = self.env.unwrapped.model
         self._write(np.ones(len(self._mass)), mujoco.MjData(model))
 
-    def _write(self, factors: np.ndarray, scratch: mujoco.MjData) -> None:
-        """Nominal masses and inertias times ``factors``, and the subtree masses and other constants from them."""
+    def _write(self, factors: np.ndarray, data: mujoco.MjData) -> None:
+        """Nominal masses and inertias times ``factors``, and the subtree masses and other constants from them,
+        computed in ``data``."""
         model = self.env.unwrapped.model
         model.body_mass[:] = self._mass * factors
         model.body_inertia[:] = self._inertia * factors[:, None]
-        mujoco.mj_setConst(model, scratch)
+        mujoco.mj_setConst(model, data)
 
 
 class ObservationNoise(_SeededWrapper, gym.ObservationWrapper):

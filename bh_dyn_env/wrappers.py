@@ -65,8 +65,10 @@ class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     Each action dimension ``i`` receives noise of standard deviation
     ``sigma * (high[i] - low[i]) / 2``, a fraction of its half-range, and the noisy action is
-    clipped to the action space, so the environment only ever sees valid actions (a NaN or
-    infinite action is refused, as the package's envs refuse it). The noise
+    clipped to the action space, so the environment only ever sees actions within its bounds (a
+    NaN or infinite action is refused, as the package's envs refuse it), in the space's dtype
+    unless they are floats wider than its own: a float64 action (a list of Python floats too)
+    stays float64, as Gymnasium's ``ClipAction`` keeps it. The noise
     comes from a generator of the wrapper's own, seeded by ``reset(seed=...)`` and continued
     over later resets without a seed, as Gymnasium's ``np_random`` is: seeded runs reproduce,
     and the environment's own random numbers are those it draws without the wrapper. Rewards
@@ -121,8 +123,13 @@ class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
         action = checked_action(action, self._scale.shape)
         noisy = action + self._scale * self._noise_rng.standard_normal(self._scale.shape)
         np.clip(noisy, self._low, self._high, out=noisy)
-        # The space's dtype, or the action's where it is finer: sigma=0 passes a float64 action through unrounded.
-        return self.env.step(noisy.astype(np.result_type(action.dtype, self._dtype), copy=False))
+        return self.env.step(noisy.astype(self._applied_dtype(action.dtype), copy=False))
+
+    def _applied_dtype(self, given: np.dtype) -> np.dtype:
+        """The space's dtype, or a float action's where it is wider than the space's floats: rounded to them,
+        a float64 action would not pass through ``sigma=0`` unchanged."""
+        wider = given.kind == "f" and self._dtype.kind == "f" and given.itemsize > self._dtype.itemsize
+        return given if wider else self._dtype
 
 
 def _as_spec(spec: BipedSpec | dict) -> BipedSpec:

@@ -615,6 +615,7 @@ def test_report_without_an_arms_timing(smoke_root, tmp_path):
         (["--env-kwargs", '{"no_such_option": 1}'], "cannot make 'bh-dyn-v0' with env_kwargs {'no_such_option': 1}"),
         (["--env-id", "nonexistent-v0"], "cannot make 'nonexistent-v0' with env_kwargs {}: Environment `nonexistent`"),
         (["--mo-env-id", "nonexistent-v0"], "cannot make 'nonexistent-v0' with env_kwargs {}: Environment"),
+        (["--env-id", "nonexistent-v0", "--robustness.no-enabled"], "cannot make 'nonexistent-v0' with env_kwargs {}"),
         (["--front.weights", "0.5,0.5"], "front.weights: '0.5,0.5' has 2 values"),
         (["--front.n-weights", "100", "--front.episodes", "5"], "more than front.max_cost"),
         (["--mo-env-id", "mo-humanoid-v4", "--robustness.no-enabled"], "cannot be evaluated on the vector objectives"),
@@ -643,7 +644,7 @@ def test_report_without_an_arms_timing(smoke_root, tmp_path):
         # Accepted before: the evaluation after the only chunk was costed as if 1000 chunks came first.
         (
             ["--budget.chunks", "1", "--budget.eval-every", "1000", "--front.max-episode-steps", "1000"],
-            "every 150 training steps, more than front.max_cost",
+            "every 150 training steps on average",
         ),
         (["--env-id", "mo-bh-dyn-v0"], "'mo-bh-dyn-v0' is multi-objective"),
         (["--seeds", "4294967296"], "seeds must be at most 2,147,483,647"),
@@ -671,6 +672,20 @@ def test_bad_options_are_named(arguments, message, capsys, tmp_path):
     assert status == 2
     assert message in capsys.readouterr().err
     assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("chunks, eval_every", [(40, 1), (3, 2), (13, 4), (1, 1000), (8, 8), (9, 2)])
+def test_the_front_cost_counts_every_evaluation_of_a_run(chunks, eval_every):
+    """The cost check's training steps per evaluation are the run's steps over the chunks it evaluates after,
+    every eval_every-th and the last: costed as eval_every chunks apart, one evaluation after a single chunk
+    passed for a thousandth of its cost."""
+    load_script("exp4_sac_vs_capql")
+    from harness.cli import steps_between_evaluations
+    from harness.config import Budget
+
+    evaluated = [c for c in range(1, chunks + 1) if c % eval_every == 0 or c == chunks]
+    budget = Budget(chunks=chunks, chunk_steps=150, eval_every=eval_every)
+    assert steps_between_evaluations(budget) == pytest.approx(chunks * 150 / len(evaluated))
 
 
 def test_default_reference_point_holds_for_the_weights_outside_the_objectives():

@@ -17,6 +17,7 @@ import gymnasium as gym
 
 from harness.config import (
     Args,
+    Budget,
     CAPQLConfig,
     ExperimentArgs,
     FrontConfig,
@@ -143,8 +144,7 @@ def experiment_from_args(
         front.check()
         env_kwargs = args.parsed_env_kwargs()
         spec = resolve_front(front, vector_env_id, _reward_dim(vector_env_id, env_kwargs), env_kwargs)
-        # The shortest gap between two evaluations: one also follows the last chunk, which may come sooner.
-        between = args.budget.chunk_steps * (args.budget.chunks % args.budget.eval_every or args.budget.eval_every)
+        between = steps_between_evaluations(args.budget)
         check_cost(spec, front, between, any(arm.multi_objective for arm in arms))
     return Experiment(
         name=args.exp_name,
@@ -167,6 +167,13 @@ def experiment_from_args(
         config=to_dict(args),
         final_evaluations=dict(final_evaluations or {}),
     )
+
+
+def steps_between_evaluations(budget: Budget) -> float:
+    """Training steps per front evaluation, on average over a run: one every ``eval_every`` chunks and one after
+    the last, which comes sooner when ``eval_every`` does not divide ``chunks``."""
+    evaluations = budget.chunks // budget.eval_every + bool(budget.chunks % budget.eval_every)
+    return budget.chunks * budget.chunk_steps / evaluations
 
 
 class SACvsCAPQLArgs(Protocol):

@@ -18,7 +18,7 @@ import socket
 import sys
 import types
 import typing
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal, TypeVar
@@ -260,10 +260,6 @@ class RobustnessConfig:
             return
         from harness.robustness import chosen_conditions, evaluated_env_kwargs
 
-        try:  # the training env itself first: its errors are the env's, not the evaluation's
-            gym.make(env_id, disable_env_checker=True, **env_kwargs).close()
-        except (ValueError, TypeError, gym.error.Error) as error:
-            raise ValueError(f"cannot make {env_id!r} with env_kwargs {dict(env_kwargs)}: {error}") from None
         kwargs = evaluated_env_kwargs(env_kwargs)
         try:
             check_setup(chosen_conditions(self.conditions, env_id), kwargs)
@@ -524,6 +520,16 @@ def _flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
         else:
             flat[f"{prefix}{key}"] = value
     return flat
+
+
+def check_makes(env_ids: Iterable[str], env_kwargs: Mapping[str, Any]) -> None:
+    """Refuse an id or env_kwargs that ``gym.make`` refuses, named as such, before the checks that build on
+    the env (the robustness evaluation's took the env's errors for its own)."""
+    for env_id in env_ids:
+        try:
+            gym.make(env_id, disable_env_checker=True, **env_kwargs).close()
+        except (ValueError, TypeError, gym.error.Error) as error:  # TypeError: a keyword the env does not take
+            raise ValueError(f"cannot make {env_id!r} with env_kwargs {dict(env_kwargs)}: {error}") from None
 
 
 def _off_policy_checks(prefix: str, config: SACConfig | TD3Config) -> None:

@@ -104,17 +104,18 @@ def _spaced(dim: int, n: int) -> tuple[tuple[float, ...], ...]:
     return tuple(tuple(float(x) for x in w) for w in equally_spaced_weights(dim, n))
 
 
-def check_cost(spec: FrontSpec, config: FrontConfig, steps_between: int, multi_objective_arms: bool) -> None:
-    """Refuse an evaluation whose worst case exceeds ``max_cost`` evaluation steps per training step."""
+def check_cost(spec: FrontSpec, config: FrontConfig, steps_between: float, multi_objective_arms: bool) -> None:
+    """Refuse an evaluation whose worst case exceeds ``max_cost`` evaluation steps per training step, with
+    ``steps_between`` training steps per evaluation on average."""
     points = len(spec.weights) if multi_objective_arms else 1
     worst = points * spec.episodes * spec.max_episode_steps
     if worst > config.max_cost * steps_between:
         raise ValueError(
             f"the front evaluation may take {worst} steps ({points} points x {spec.episodes} episodes x "
-            f"{spec.max_episode_steps} steps) every {steps_between} training steps, more than front.max_cost "
+            f"{spec.max_episode_steps} steps) every {steps_between:,.0f} training steps on average (one every "
+            "budget.eval_every chunks, and one after the last), more than front.max_cost "
             f"({config.max_cost}) per training step: lower front.n_weights, front.episodes or "
-            "front.max_episode_steps, or raise front.max_cost or budget.eval_every (a divisor of budget.chunks: "
-            "an evaluation also follows the last chunk)"
+            "front.max_episode_steps, or raise budget.eval_every or front.max_cost"
         )
 
 

@@ -3,8 +3,9 @@
 A run's folder holds its logs (``episodes.csv``, ``losses.csv``, ``evals.csv``, ``fronts.csv``,
 ``tb/``, ``wandb/``), its latest checkpoint, ``status.json``, ``progress.json`` (polled by the
 grid for the progress bars), ``timing.json`` and, once trained, ``final.json``. A stop request
-(the grid's ``STOP`` file, written on Ctrl-C) ends the run after the step in progress with a
-checkpoint at that very step; a killed run resumes from its last chunk's checkpoint.
+(the grid's ``STOP`` file, written on Ctrl-C) ends the run after the step in progress (for an SB3
+arm with ``train_freq`` n, after the rollout of n steps in progress) with a checkpoint at that very
+step; a killed run resumes from its last chunk's checkpoint.
 """
 
 from __future__ import annotations
