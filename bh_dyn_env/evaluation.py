@@ -38,10 +38,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.envs.registration import find_highest_version, get_env_id, parse_env_id
 
-import bh_dyn_env  # noqa: F401  (registers the environments)
 from bh_dyn_env._checks import is_integer, mujoco_base, refuse_masked
 from bh_dyn_env.perturbations import FrictionScale, MassScale, ObservationNoise, Push, RoughTerrain
-from bh_dyn_env.wrappers import wrapper_chain
+from bh_dyn_env.wrappers import ActionNoise, wrapper_chain
 
 __all__ = [
     "BASELINES",
@@ -86,15 +85,6 @@ class Condition:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
 
 
-def _action_noise(sigma: float) -> Callable[[gym.Env], gym.Env]:
-    def wrap(env: gym.Env) -> gym.Env:
-        from bh_dyn_env.wrappers import ActionNoise
-
-        return ActionNoise(env, sigma=sigma)
-
-    return wrap
-
-
 # Environments built on the BH scene, for which the package ships the height-field scene.
 ROUGH_SCENE_ENVS = ("bh-dyn-v0", "mo-bh-dyn-v0")
 ROUGH_FLAT_RADIUS = 0.3
@@ -112,7 +102,11 @@ def default_conditions(env_id: str = "bh-dyn-v0") -> tuple[Condition, ...]:
         Condition("push_0.6", "0.6 m/s kick every 2 s", lambda env: Push(env, speed=0.6, interval=2.0)),
         Condition("friction_0.5", "floor friction x 0.5", lambda env: FrictionScale(env, scale=0.5)),
         Condition("mass_1.2", "link masses x 1.2", lambda env: MassScale(env, scale=1.2)),
-        Condition("actuator_noise_0.1", "actuator noise, 10% of the torque half-range", _action_noise(0.1)),
+        Condition(
+            "actuator_noise_0.1",
+            "actuator noise, 10% of the torque half-range",
+            lambda env: ActionNoise(env, sigma=0.1),
+        ),
         Condition("obs_noise_0.05", "observation noise, std 0.05", lambda env: ObservationNoise(env, sigma=0.05)),
     )
     if _registered_id(env_id) not in ROUGH_SCENE_ENVS:
@@ -280,6 +274,11 @@ class RobustnessReport:
     """The result of :func:`evaluate`: one :class:`ConditionResult` per condition, and what set them up.
 
     Attributes:
+        env_id: The environment every condition ran on.
+        policy: The policy's name: ``policy_name``, else a baseline's name or the policy's class name.
+        max_steps: Episodes ended at this many steps, which count as survival.
+        seeds: The reset seeds, one episode each per condition.
+        conditions: One result per condition, in the order given.
         weights: The preference weights given for a multi-objective agent, else ``None``.
         env_kwargs: The keywords every environment was made with.
     """

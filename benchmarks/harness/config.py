@@ -525,6 +525,10 @@ def _flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 def check_makes(env_ids: Iterable[str], env_kwargs: Mapping[str, Any]) -> None:
     """Refuse an id or env_kwargs that ``gym.make`` refuses, named as such, before the checks that build on
     the env (the robustness evaluation's took the env's errors for its own)."""
+    import mo_gymnasium  # noqa: F401  (registers MO-Gymnasium's ids, as bh_dyn_env does the package's)
+
+    import bh_dyn_env  # noqa: F401
+
     for env_id in env_ids:
         try:
             gym.make(env_id, disable_env_checker=True, **env_kwargs).close()

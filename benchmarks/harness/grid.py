@@ -19,7 +19,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from harness.run import STOP_FILE, read_json, run_job
+from harness.run import STOP_FILE, is_finished, read_json, run_job
 from harness.spec import Experiment
 
 POLL_SECONDS = 0.5
@@ -60,8 +60,7 @@ def _abandoned(experiment: Experiment, job: Job) -> dict[str, Any]:
     status file still says "running"), with the steps of its last checkpoint."""
     arm = experiment.arm(job[0])
     status = read_json(experiment.run_dir(arm, job[1]) / "status.json") or {}
-    finished = status.get("status") == "finished" and status.get("steps") == experiment.total_steps
-    ended = finished or status.get("status") in ("stopped", "failed")  # "finished" short of a grown budget is not
+    ended = is_finished(status, experiment) or status.get("status") in ("stopped", "failed")
     return {
         "run": experiment.run_name(arm, job[1]),
         "arm": job[0],

@@ -30,6 +30,8 @@ AVG_EPISODE_RETURN = "charts/avg_episodic_return"
 AVERAGE_WINDOW = 100  # episodes, as SB3's rollout/ep_len_mean
 EPISODES_CSV, LOSSES_CSV, EVALS_CSV, FRONTS_CSV = "episodes.csv", "losses.csv", "evals.csv", "fronts.csv"
 EVAL_COLUMNS = ("step", "hypervolume", "expected_utility", "cardinality", "points")
+# An episode row's own fields; its other columns are reward terms, objectives and diagnostics.
+EPISODE_FIELDS = ("step", "episode", "end", "length", "return")
 
 
 def format_value(value: Any) -> str:
@@ -237,7 +239,7 @@ class RunLogger:
                 payload[f"rewards/{key[len('reward_') :]}"] = float(value)
             elif key.startswith("objective_"):
                 payload[f"objectives/{self._objective_name(int(key.split('_')[1]))}"] = float(value)
-            elif key not in ("step", "episode", "end", "length", "return") and value not in ("", None):
+            elif key not in EPISODE_FIELDS and value not in ("", None):
                 payload[f"diagnostics/{key}"] = float(value)
         return payload
 

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from harness.envs import AVERAGED_INFO, DIAGNOSTIC_UNITS
-from harness.logger import EPISODES_CSV, EVALS_CSV, FRONTS_CSV, LOSSES_CSV, rows_of
+from harness.logger import EPISODE_FIELDS, EPISODES_CSV, EVALS_CSV, FRONTS_CSV, LOSSES_CSV, rows_of
 from harness.robustness import plot_robustness
 from harness.run import FINAL, read_json
 from harness.spec import ArmSpec, Experiment
@@ -38,7 +38,6 @@ PANELS = (
     ("actor_loss", "actor loss", "losses"),
     ("critic_loss", "critic loss", "losses"),
 )
-EPISODE_FIELDS = ("step", "episode", "end", "length", "return")
 
 
 @dataclass

@@ -61,13 +61,18 @@ def latest_checkpoint(run_dir: Path) -> tuple[Path, dict[str, Any]] | None:
     return None
 
 
+def is_finished(status: Mapping[str, Any], experiment: Experiment) -> bool:
+    """Whether a run's status says it trained the whole budget: one finished short of a grown budget has not."""
+    return status.get("status") == "finished" and status.get("steps") == experiment.total_steps
+
+
 def run_job(experiment: Experiment, arm_name: str, seed: int) -> dict[str, Any]:
     """Train one arm with one seed to the budget, continuing from its checkpoint if it has one."""
     arm = experiment.arm(arm_name)
     run_dir = experiment.run_dir(arm, seed)
     status = read_json(run_dir / "status.json") or {}
     summary = {"run": run_dir.name, "arm": arm.name, "seed": seed}
-    if status.get("status") == "finished" and status.get("steps") == experiment.total_steps:
+    if is_finished(status, experiment):
         return {**summary, **status}
     if (experiment.directory / STOP_FILE).exists():
         return {**summary, "status": "not started", "steps": status.get("steps", 0)}

@@ -448,8 +448,8 @@ class BHDynEnv(MujocoEnv, utils.EzPickle):
     @property
     def diverged(self) -> bool:
         """Whether MuJoCo reset a diverged simulation since the last reset of the environment."""
-        warnings = self._warning_counts
-        return bool(warnings[_BADQPOS] or warnings[_BADQVEL] or warnings[_BADQACC])
+        counts = self._warning_counts
+        return bool(counts[_BADQPOS] or counts[_BADQVEL] or counts[_BADQACC])
 
     def _observation_views(self) -> list[np.ndarray]:
         """Views of the observed MjData fields; MjData's buffers never move, so they stay live."""

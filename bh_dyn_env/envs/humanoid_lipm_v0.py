@@ -8,7 +8,6 @@ import mujoco
 import numpy as np
 from gymnasium.envs.mujoco.humanoid_v5 import DEFAULT_CAMERA_CONFIG
 
-from bh_dyn_env._checks import record_arguments
 from bh_dyn_env.envs import humanoid_model
 from bh_dyn_env.envs.bh_dyn_v0 import BHDynEnv
 from bh_dyn_env.reference import GaitParameters
@@ -239,35 +238,6 @@ class HumanoidLIPMEnv(BHDynEnv):
             include_qfrc_actuator_in_observation=include_qfrc_actuator_in_observation,
             include_cfrc_ext_in_observation=include_cfrc_ext_in_observation,
             include_gait_phase_in_observation=include_gait_phase_in_observation,
-            **kwargs,
-        )
-        # Record the arguments as given (the base class saw the resolved path).
-        record_arguments(
-            self,
-            xml_file,
-            frame_skip,
-            default_camera_config,
-            forward_reward_weight,
-            healthy_reward,
-            robustness_reward_weight,
-            com_tracking_weight,
-            feet_tracking_weight,
-            joint_tracking_weight,
-            efficiency_reward_weight,
-            efficiency_form,
-            efficiency_epsilon,
-            ctrl_cost_weight,
-            use_reference,
-            gait,
-            terminate_when_unhealthy,
-            healthy_z_range,
-            reset_noise_scale,
-            exclude_current_positions_from_observation,
-            include_cinert_in_observation,
-            include_cvel_in_observation,
-            include_qfrc_actuator_in_observation,
-            include_cfrc_ext_in_observation,
-            include_gait_phase_in_observation,
             **kwargs,
         )
 

@@ -131,7 +131,8 @@ def check_model_and_spec(model: object, spec: object) -> None:
 
 
 class IKError(ValueError):
-    """Raised when the IK cannot reach a target within tolerance."""
+    """Raised by :func:`~bh_dyn_env.reference.generate_reference` when the IK cannot reach a sample's targets
+    within tolerance."""
 
 
 class FootFrame:

@@ -113,11 +113,8 @@ class ReferenceTracker:
     def _extend(self, n: int) -> None:
         """Hold the first ``n`` samples as flat tables, for cheap indexing in the step."""
         table = self.reference.extended(n)
-        self.com = table.com
-        self.feet_targets = table.feet
-        self.joint_targets = np.ascontiguousarray(table.qpos[:, self.joint_qpos])
         self.phase = self.reference.phase(np.arange(n))
-        self._rows = np.hstack([self.com, self.feet_targets.reshape(n, -1), self.joint_targets])
+        self._rows = np.hstack([table.com, table.feet.reshape(n, -1), table.qpos[:, self.joint_qpos]])
         self.length = n
 
     def bind(self, data: mujoco.MjData) -> None:

@@ -32,7 +32,7 @@ __all__ = ["ReferenceTrajectory", "generate_reference", "home_qpos", "model_fing
 FORMAT_VERSION = 3
 CACHE_DIR = Path(__file__).parent / "cache"
 REBUILD_COMMAND = "python -m bh_dyn_env.reference --rebuild-cache"
-# Foot frames within this distance (m) of their targets, and the CoM likewise.
+# The IK's residual at each sample, the norm of the CoM's and both foot frames' position errors together (m).
 IK_TOLERANCE = 1e-6
 
 _ARRAYS = ("com", "feet", "qpos", "stance", "stride")
