@@ -688,6 +688,18 @@ def test_the_front_cost_counts_every_evaluation_of_a_run(chunks, eval_every):
     assert steps_between_evaluations(budget) == pytest.approx(chunks * 150 / len(evaluated))
 
 
+def test_exp2_names_a_bad_env_keyword_as_the_envs(capsys, tmp_path):
+    """Exp. 2 checks its env before the robustness evaluation, as Exp. 4 does: the evaluation took the env's error
+    for its own, and named --robustness.no-enabled as the fix."""
+    module = load_script("exp2_sac_reference")
+    from harness.cli import main
+
+    arguments = ["--preset", "smoke", "--output-dir", str(tmp_path), "--env-kwargs", '{"no_such_option": 1}']
+    assert main(module.Args, module.PRESETS, module.build, arguments) == 2
+    error = capsys.readouterr().err
+    assert "cannot make 'bh-dyn-v0' with env_kwargs {'no_such_option': 1}" in error and "robustness" not in error
+
+
 def test_default_reference_point_holds_for_the_weights_outside_the_objectives():
     """mo-humanoid-v4's vector reads neither forward_reward_weight nor the biped's weights: changing one keeps the
     default reference point (Exp. 3 refused it); what enters the vector, or keeps the healthy reward paid after a

@@ -43,6 +43,16 @@ def trajectory(env: gym.Env, seed: int, steps: int = 40) -> np.ndarray:
     return np.array(out)
 
 
+class CloseCount(gym.Wrapper):
+    """Counts the close() calls that reach it."""
+
+    closed = 0
+
+    def close(self):
+        self.closed += 1
+        super().close()
+
+
 class StepEntry(gym.Wrapper):
     """Records the simulation's joint velocities as each step begins, below the wrappers over it."""
 
@@ -252,7 +262,7 @@ def model_fields(model: mujoco.MjModel) -> dict[str, np.ndarray]:
 def test_closing_a_model_writer_restores_the_model_and_keeps_the_state(name):
     """close() puts the model's nominal fields back, so a wrapper made later on the same env scales from nominal
     (a fixed scale of 1 had applied the closed wrapper's last draw), and leaves the simulation's state alone."""
-    base = gym.make("bh-dyn-v0", xml_file="scene_rough.xml")
+    base = CloseCount(gym.make("bh-dyn-v0", xml_file="scene_rough.xml"))
     model, data = base.unwrapped.model, base.unwrapped.data
     nominal = model_fields(model)
     env = MODEL_WRITERS[name](base)
@@ -262,6 +272,7 @@ def test_closing_a_model_writer_restores_the_model_and_keeps_the_state(name):
     assert any(not np.array_equal(now, nominal[key]) for key, now in model_fields(model).items())
     state = [field.copy() for field in (data.qpos, data.qvel, data.xpos)]
     env.close()
+    assert base.closed == 1  # the wrapped env is closed too
     for key, now in model_fields(model).items():
         np.testing.assert_array_equal(now, nominal[key], err_msg=key)
     for field, was in zip((data.qpos, data.qvel, data.xpos), state, strict=True):
@@ -568,23 +579,34 @@ def test_perturbation_argument_errors(factory, message):
         factory()
 
 
+FLOOR = 'type="hfield" hfield="terrain" pos="0 14 0"'
+
+
 @pytest.mark.parametrize(
-    "floor, message",
+    "edits, message",
     [
         # The bumps' grid came from no geom: an IndexError.
-        ('type="plane" size="2 16 0.1" pos="0 14 0"', "needs a geom of the 'terrain' height field: no geom"),
+        ([(FLOOR, 'type="plane" size="2 16 0.1" pos="0 14 0"')], "needs a geom of the 'terrain' height field: no geom"),
         # Bumps rising from 0.1 m, with the robot starting at the floor's z = 0.
-        ('type="hfield" hfield="terrain" pos="0 14 0.1"', "unrotated and at z = 0, got body 0, pos [0.0, 14.0, 0.1]"),
-        ('type="hfield" hfield="terrain" pos="0 14 0" quat="0 0 0 1"', "quat [0.0, 0.0, 0.0, 1.0]"),
+        ([(FLOOR, FLOOR.replace('0 14 0"', '0 14 0.1"'))], "unrotated and at z = 0, got body 0, pos [0.0, 14.0, 0.1]"),
+        ([(FLOOR, FLOOR + ' quat="0 0 0 1"')], "quat [0.0, 0.0, 0.0, 1.0]"),
+        # In a body of its own, the geom's pos is not where the grid's world coordinates put it.
+        (
+            [('<geom name="floor"', '<body name="ground"><geom name="floor"'), ('0.0001"/>', '0.0001"/></body>')],
+            "got body 1",
+        ),
     ],
 )
-def test_rough_terrain_needs_its_height_field_level_at_z_0(floor, message, tmp_path):
-    """A model whose terrain height field has no geom, or one raised or turned, is refused with what is wrong."""
+def test_rough_terrain_needs_its_height_field_level_at_z_0(edits, message, tmp_path):
+    """A model whose terrain height field has no geom, or one raised, turned or in a body, is refused with what is
+    wrong."""
     xml = robot.XML_DIR
     scene = (xml / "scene_rough.xml").read_text().replace('file="bh_biped.xml"', f'file="{xml / "bh_biped.xml"}"')
-    assert scene.count('type="hfield" hfield="terrain" pos="0 14 0"') == 1
+    for old, new in edits:
+        assert scene.count(old) == 1
+        scene = scene.replace(old, new)
     path = tmp_path / "scene.xml"
-    path.write_text(scene.replace('type="hfield" hfield="terrain" pos="0 14 0"', floor))
+    path.write_text(scene)
     with pytest.raises(ValueError, match=re.escape(message)):
         RoughTerrain(gym.make("bh-dyn-v0", xml_file=str(path)))
 

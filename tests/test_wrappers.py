@@ -148,8 +148,10 @@ def test_zero_sigma_passes_actions_through(dtype):
     assert received.dtype == dtype
     high = env.action_space.high[2]  # the clipped entry lands on the space's float32 bound
     np.testing.assert_array_equal(received, np.array([0.1, 1.5, high, -1.0], dtype=dtype))
-    env.step(np.array([0, 1, 1, -1], dtype=np.int32))  # no floats wider than the space's: its own dtype
-    assert env.unwrapped.received[-1].dtype == np.float32 and env.action_space.contains(env.unwrapped.received[-1])
+    for narrower in (np.array([0, 1, 1, -1]), np.zeros(4, dtype=np.float16)):  # no floats wider: the space's dtype
+        env.step(narrower)
+        assert env.unwrapped.received[-1].dtype == np.float32
+        assert env.action_space.contains(env.unwrapped.received[-1])
     env.step([0.1, 1.5, 0.9, -1.0])  # Python floats are doubles
     assert env.unwrapped.received[-1].dtype == np.float64 and env.unwrapped.received[-1][0] == 0.1
 
