@@ -32,7 +32,7 @@ from harness.envs import make_env
 from harness.grid import run_grid
 from harness.pareto import check_cost, resolve_front
 from harness.report import count, write_report
-from harness.spec import ArmSpec, Experiment, FinalEvaluation
+from harness.spec import ArmSpec, Experiment, FinalEvaluation, evaluated_after
 
 Build = Callable[[Args, Path, int], Experiment]
 LOCK_FILE = "LOCK"  # locked by the process running the experiment, and naming its PID
@@ -170,9 +170,9 @@ def experiment_from_args(
 
 
 def steps_between_evaluations(budget: Budget) -> float:
-    """Training steps per front evaluation, on average over a run: one every ``eval_every`` chunks and one after
-    the last, which comes sooner when ``eval_every`` does not divide ``chunks``."""
-    evaluations = budget.chunks // budget.eval_every + bool(budget.chunks % budget.eval_every)
+    """Training steps per front evaluation, on average over a run, at the chunks a run evaluates after."""
+    chunks = range(1, budget.chunks + 1)
+    evaluations = sum(evaluated_after(chunk, budget.chunks, budget.eval_every) for chunk in chunks)
     return budget.chunks * budget.chunk_steps / evaluations
 
 

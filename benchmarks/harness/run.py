@@ -26,7 +26,7 @@ import numpy as np
 from harness.envs import EpisodeRecorder, StopRequested, make_env
 from harness.logger import ResumePoint, RunLogger
 from harness.pareto import FrontEvaluator
-from harness.spec import ArmSpec, Experiment, TrainedPolicy
+from harness.spec import ArmSpec, Experiment, TrainedPolicy, evaluated_after
 from harness.trainers import loss_names, make_trainer
 
 STOP_FILE = "STOP"
@@ -219,9 +219,9 @@ class _Session:
         return not stopped
 
     def _evaluation_due(self, step: int) -> bool:
-        chunk = step // self._experiment.chunk_steps
-        last = step == self._experiment.total_steps
-        return self._evaluator is not None and (chunk % self._experiment.eval_every == 0 or last)
+        experiment = self._experiment
+        chunk = step // experiment.chunk_steps  # steps at a chunk's end
+        return self._evaluator is not None and evaluated_after(chunk, experiment.chunks, experiment.eval_every)
 
     def _evaluate(self, step: int) -> None:
         result = self._evaluator(self._trainer.model, self._arm.multi_objective)

@@ -116,6 +116,12 @@ class TrainedPolicy:
 FinalEvaluation = Callable[[TrainedPolicy], Mapping[str, float]]
 
 
+def evaluated_after(chunk: int, chunks: int, eval_every: int) -> bool:
+    """Whether the front is evaluated after chunk ``chunk`` (from 1) of ``chunks``: every ``eval_every``-th, and
+    the last."""
+    return chunk % eval_every == 0 or chunk == chunks
+
+
 @dataclass(frozen=True)
 class Experiment:
     """A grid of arms x seeds with a shared budget, and where its outputs go.
